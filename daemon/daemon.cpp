@@ -1,0 +1,280 @@
+#include "daemon/daemon.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <sys/stat.h>
+#include <time.h>
+
+#include "algo/dlib_face_detector.h"
+#include "algo/tracker.h"
+#include "daemon/annotate.h"
+#include "daemon/landmark_model.h"
+#include "daemon/log.h"
+#include "daemon/results_json.h"
+#include "daemon/service_notify.h"
+#include "hal/camera.h"
+#include "hal/replay/recording.h"
+
+namespace gazed::daemon {
+
+namespace {
+
+std::atomic<bool> g_stop{ false };
+std::atomic<bool> g_reload{ false };
+
+std::int64_t monotonic_ns()
+{
+	timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+bool camera_device_present()
+{
+	std::error_code ec;
+	for (const auto &entry : std::filesystem::directory_iterator("/dev", ec)) {
+		const std::string name = entry.path().filename().string();
+		if (name.rfind("video", 0) == 0)
+			return true;
+	}
+	return false;
+}
+
+bool make_directory(const std::string &path, std::string &error)
+{
+	std::error_code ec;
+	std::filesystem::create_directories(path, ec);
+	if (ec) {
+		error = path + ": cannot create directory: " + ec.message();
+		return false;
+	}
+	return true;
+}
+
+// Applies what a SIGHUP reload may change without restarting the camera.
+void reload_config(Config &active, algo::Tracker &tracker, ServiceNotifier &notifier)
+{
+	notifier.reloading();
+	if (active.source_path.empty()) {
+		GAZED_LOG_WARN("reload: no config file was given; nothing to reload");
+		notifier.reload_done();
+		return;
+	}
+	Config fresh;
+	std::string error;
+	if (!load_config_file(active.source_path, fresh, error)) {
+		GAZED_LOG_ERROR("reload failed, keeping the running configuration: %s", error.c_str());
+		notifier.reload_done();
+		return;
+	}
+	if (fresh.camera != active.camera || fresh.landmark_model != active.landmark_model ||
+	    fresh.results != active.results || fresh.record != active.record)
+		GAZED_LOG_WARN("reload: camera, model and output changes take effect on restart");
+	active.tracker.min_fit_quality = fresh.tracker.min_fit_quality;
+	active.tracker.min_face_px = fresh.tracker.min_face_px;
+	active.log_level = fresh.log_level;
+	active.annotate_every = fresh.annotate_every;
+	tracker.update_thresholds(active.tracker);
+	set_log_level(active.log_level);
+	GAZED_LOG_INFO("reloaded %s", active.source_path.c_str());
+	notifier.reload_done();
+}
+
+class MonotonicClock final : public algo::StageClock {
+public:
+	std::int64_t now_ns() override { return monotonic_ns(); }
+};
+
+} // namespace
+
+void request_stop() { g_stop = true; }
+void request_reload() { g_reload = true; }
+
+bool resolve_camera_spec(const std::string &spec, std::string &resolved, std::string &error)
+{
+	if (spec != "auto") {
+		resolved = spec;
+		return true;
+	}
+	if (camera_device_present())
+		GAZED_LOG_WARN("a camera device exists under /dev, but this build has no live "
+			       "camera backend yet; using the bundled replay");
+	const std::string bundled = GAZED_BUNDLED_REPLAY;
+	std::error_code ec;
+	if (!std::filesystem::exists(bundled, ec)) {
+		error = "camera \"auto\": no live camera backend, and the bundled replay " + bundled +
+			" does not exist (build the target gazed_bundled_replay)";
+		return false;
+	}
+	resolved = "replay:" + bundled;
+	return true;
+}
+
+int run_daemon(const Config &initial_config, RunSummary &summary)
+{
+	Config config = initial_config;
+	set_log_level(config.log_level);
+	g_stop = false;
+	g_reload = false;
+
+	std::string error;
+	std::string camera_spec;
+	if (!resolve_camera_spec(config.camera, camera_spec, error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitInput;
+	}
+	summary.camera = camera_spec;
+
+	algo::ShapePredictorModel model;
+	const std::int64_t load_start = monotonic_ns();
+	if (!load_dlib_landmark_model(config.landmark_model, model, error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitModel;
+	}
+	GAZED_LOG_INFO("landmark model %s loaded in %.2f s", config.landmark_model.c_str(),
+		       double(monotonic_ns() - load_start) * 1e-9);
+
+	std::unique_ptr<hal::Camera> camera = hal::create_camera(camera_spec, error);
+	if (!camera) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitInput;
+	}
+	if (!camera->configure(config.camera_config) || !camera->start()) {
+		GAZED_LOG_ERROR("camera %s: %s", camera_spec.c_str(), camera->last_error().c_str());
+		return kExitInput;
+	}
+	GAZED_LOG_INFO("camera %s: %dx%d at %.2f fps", camera->describe().c_str(), camera->width(),
+		       camera->height(), camera->frame_rate());
+
+	algo::DlibFaceDetector detector(config.detector_upsample);
+	auto tracker = std::make_unique<algo::Tracker>();
+	if (!tracker->configure(config.tracker, model, detector, camera->width(), camera->height(),
+				error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitConfig;
+	}
+
+	auto results = std::make_unique<ResultWriter>();
+	if (!config.results.empty() && !results->open(config.results, error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitOutput;
+	}
+	hal::RecordingWriter recording;
+	if (!config.record.empty() &&
+	    !recording.open(config.record, camera->width(), camera->height(), hal::PixelFormat::Gray8,
+			    camera->frame_rate(), error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitOutput;
+	}
+	if (!config.annotate_dir.empty() && !make_directory(config.annotate_dir, error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitOutput;
+	}
+	const bool has_principal_point = config.tracker.head_pose.has_principal_point;
+	const double cx = has_principal_point ? config.tracker.head_pose.cx : 0.5 * camera->width();
+	const double cy = has_principal_point ? config.tracker.head_pose.cy : 0.5 * camera->height();
+
+	ServiceNotifier notifier;
+	algo::FrameResult result;
+	double process_ms_sum = 0.0;
+	const std::int64_t run_start = monotonic_ns();
+	std::int64_t last_frame_ns = run_start;
+	int exit_code = kExitOk;
+
+	while (!g_stop.load()) {
+		if (config.max_frames > 0 && static_cast<std::int64_t>(summary.frames) >= config.max_frames)
+			break;
+		if (g_reload.exchange(false))
+			reload_config(config, *tracker, notifier);
+
+		hal::FrameView frame;
+		const hal::CaptureStatus status = camera->acquire(frame, 100);
+		if (status == hal::CaptureStatus::EndOfStream)
+			break;
+		if (status == hal::CaptureStatus::Timeout) {
+			if (monotonic_ns() - last_frame_ns > std::int64_t(config.camera_timeout_ms) * 1000000) {
+				GAZED_LOG_WARN("camera %s: no frame for %d ms", camera_spec.c_str(),
+					       config.camera_timeout_ms);
+				last_frame_ns = monotonic_ns();
+			}
+			continue;
+		}
+		if (status == hal::CaptureStatus::Skipped) {
+			GAZED_LOG_WARN("skipped a frame: %s", camera->last_error().c_str());
+			continue;
+		}
+		if (status == hal::CaptureStatus::Error) {
+			GAZED_LOG_ERROR("camera %s failed: %s", camera_spec.c_str(),
+					camera->last_error().c_str());
+			exit_code = kExitRuntime;
+			break;
+		}
+		if (frame.format != hal::PixelFormat::Gray8) {
+			GAZED_LOG_ERROR("camera %s delivered %s; the tracker needs Gray8",
+					camera_spec.c_str(), hal::pixel_format_name(frame.format));
+			camera->release(frame);
+			exit_code = kExitRuntime;
+			break;
+		}
+
+		const algo::GrayImageView image{ frame.data, frame.width, frame.height, frame.stride };
+		const std::int64_t t0 = monotonic_ns();
+		tracker->process(image, summary.frames, frame.t_ns, frame.sequence, result);
+		const double process_ms = double(monotonic_ns() - t0) * 1e-6;
+		process_ms_sum += process_ms;
+		summary.max_process_ms = std::max(summary.max_process_ms, process_ms);
+
+		if (results->is_open() || recording.is_open()) {
+			results->write(result);
+			if (recording.is_open() &&
+			    !recording.write_frame(frame,
+						   std::string_view(results->last_line(),
+								    results->last_line_length()),
+						   error)) {
+				GAZED_LOG_ERROR("%s", error.c_str());
+				camera->release(frame);
+				exit_code = kExitOutput;
+				break;
+			}
+		}
+		if (!config.annotate_dir.empty() && summary.frames % config.annotate_every == 0) {
+			char name[64];
+			std::snprintf(name, sizeof(name), "/frame_%06llu.png",
+				      static_cast<unsigned long long>(summary.frames));
+			if (!write_annotated_frame(image, result, cx, cy, config.annotate_dir + name, error))
+				GAZED_LOG_WARN("%s", error.c_str());
+		}
+		summary.dropped_frames = frame.dropped;
+		camera->release(frame);
+
+		++summary.frames;
+		if (result.face)
+			++summary.frames_with_face;
+		last_frame_ns = monotonic_ns();
+		notifier.ready();
+		notifier.frame_processed(last_frame_ns);
+	}
+
+	notifier.stopping();
+	camera->stop();
+	if (recording.is_open() && !recording.close(error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		if (exit_code == kExitOk)
+			exit_code = kExitOutput;
+	}
+	summary.skipped_frames = camera->skipped_frames();
+	summary.acquisitions = tracker->acquisitions();
+	summary.losses = tracker->losses();
+	summary.result_write_errors = results->write_errors();
+	summary.mean_process_ms = summary.frames ? process_ms_sum / double(summary.frames) : 0.0;
+	summary.wall_seconds = double(monotonic_ns() - run_start) * 1e-9;
+	return exit_code;
+}
+
+} // namespace gazed::daemon

@@ -1,0 +1,47 @@
+// The daemon's frame loop: camera -> tracker -> result writers, with
+// service notifications, signals and reload. main() only parses arguments.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "daemon/config.h"
+
+namespace gazed::daemon {
+
+// Process exit codes (documented in README and gazed --help).
+enum ExitCode : int {
+	kExitOk = 0,          // source ended, frame limit reached, or SIGTERM/SIGINT
+	kExitRuntime = 1,     // the camera failed mid-stream and could not go on
+	kExitUsage = 2,       // bad command line
+	kExitConfig = 3,      // bad config file or value
+	kExitModel = 4,       // landmark model missing, truncated or invalid
+	kExitInput = 5,       // camera source missing or unreadable
+	kExitOutput = 6,      // results, recording or annotation output cannot be written
+};
+
+struct RunSummary {
+	std::uint64_t frames = 0;
+	std::uint64_t frames_with_face = 0;
+	std::uint64_t acquisitions = 0;
+	std::uint64_t losses = 0;
+	std::uint64_t skipped_frames = 0;
+	std::uint64_t dropped_frames = 0;
+	std::uint64_t result_write_errors = 0;
+	double mean_process_ms = 0.0;
+	double max_process_ms = 0.0;
+	double wall_seconds = 0.0;
+	std::string camera;
+};
+
+// Signal handlers call these; the loop acts on them between frames.
+void request_stop();
+void request_reload();
+
+// Resolves "auto" to a camera spec: a camera backend if this build has one
+// and /dev/video* exists, else the bundled replay. Sets error if neither.
+bool resolve_camera_spec(const std::string &spec, std::string &resolved, std::string &error);
+
+int run_daemon(const Config &config, RunSummary &summary);
+
+} // namespace gazed::daemon

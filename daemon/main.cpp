@@ -1,0 +1,151 @@
+// gazed: watches a face through one camera and reports landmarks and head
+// pose per frame. See README.md and `gazed --help`.
+#include <cerrno>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <string_view>
+
+#include "daemon/config.h"
+#include "daemon/daemon.h"
+#include "daemon/log.h"
+
+using namespace gazed::daemon;
+
+namespace {
+
+void usage(std::FILE *out)
+{
+	std::fprintf(out,
+		"usage: gazed [options]\n"
+		"  --config FILE       TOML config (see config/gazed.toml for every key)\n"
+		"  --camera SPEC       auto | replay:PATH (video, image, folder, glob, .gzrec)\n"
+		"  --frames N          stop after N frames (0: until the source ends)\n"
+		"  --results PATH|-    JSON Lines results, one object per frame (- = stdout)\n"
+		"  --record PATH       write a gazed recording (.gzrec) of frames and results\n"
+		"  --annotate DIR      write annotated PNG frames into DIR\n"
+		"  --annotate-every N  annotate every Nth frame\n"
+		"  --realtime          replay at the file's frame rate (default: as fast as possible)\n"
+		"  --loop              replay again from the start at the end\n"
+		"  --log-level LEVEL   error | warning | info | debug\n"
+		"  --version, --help\n"
+		"exit codes: 0 done, 1 camera failed, 2 usage, 3 config, 4 model, 5 input, 6 output\n");
+}
+
+void on_stop(int) { request_stop(); }
+void on_reload(int) { request_reload(); }
+
+void install_signals()
+{
+	struct sigaction action = {};
+	sigemptyset(&action.sa_mask);
+	action.sa_handler = on_stop;
+	sigaction(SIGTERM, &action, nullptr);
+	sigaction(SIGINT, &action, nullptr);
+	action.sa_handler = on_reload;
+	sigaction(SIGHUP, &action, nullptr);
+	signal(SIGPIPE, SIG_IGN);
+}
+
+bool parse_int(const char *text, long long min, long long &value)
+{
+	char *end = nullptr;
+	errno = 0;
+	value = std::strtoll(text, &end, 10);
+	return errno == 0 && end && *end == '\0' && end != text && value >= min;
+}
+
+} // namespace
+
+int main(int argc, char **argv)
+{
+	Config config;
+	std::string config_path;
+
+	// The config file first, so command-line options override it.
+	for (int i = 1; i < argc; ++i)
+		if (std::string_view(argv[i]) == "--config" && i + 1 < argc)
+			config_path = argv[i + 1];
+	if (!config_path.empty()) {
+		std::string error;
+		if (!load_config_file(config_path, config, error)) {
+			std::fprintf(stderr, "gazed: error: %s\n", error.c_str());
+			return kExitConfig;
+		}
+	}
+
+	for (int i = 1; i < argc; ++i) {
+		const std::string_view arg = argv[i];
+		auto value = [&](const char *name) -> const char * {
+			if (i + 1 >= argc) {
+				std::fprintf(stderr, "gazed: error: %s needs a value\n", name);
+				std::exit(kExitUsage);
+			}
+			return argv[++i];
+		};
+		long long number = 0;
+		if (arg == "--help" || arg == "-h") {
+			usage(stdout);
+			return kExitOk;
+		} else if (arg == "--version") {
+			std::printf("gazed %s\n", GAZED_VERSION);
+			return kExitOk;
+		} else if (arg == "--config") {
+			value("--config");
+		} else if (arg == "--camera") {
+			config.camera = value("--camera");
+		} else if (arg == "--frames") {
+			const char *text = value("--frames");
+			if (!parse_int(text, 0, number)) {
+				std::fprintf(stderr, "gazed: error: --frames: \"%s\" is not a whole number >= 0\n", text);
+				return kExitUsage;
+			}
+			config.max_frames = number;
+		} else if (arg == "--results") {
+			config.results = value("--results");
+		} else if (arg == "--record") {
+			config.record = value("--record");
+		} else if (arg == "--annotate") {
+			config.annotate_dir = value("--annotate");
+		} else if (arg == "--annotate-every") {
+			const char *text = value("--annotate-every");
+			if (!parse_int(text, 1, number)) {
+				std::fprintf(stderr, "gazed: error: --annotate-every: \"%s\" is not a whole number >= 1\n", text);
+				return kExitUsage;
+			}
+			config.annotate_every = static_cast<int>(number);
+		} else if (arg == "--realtime") {
+			config.camera_config.realtime = true;
+		} else if (arg == "--loop") {
+			config.camera_config.loop = true;
+		} else if (arg == "--log-level") {
+			const char *text = value("--log-level");
+			if (!parse_log_level(text, config.log_level)) {
+				std::fprintf(stderr, "gazed: error: --log-level: \"%s\" is not error, warning, info or debug\n", text);
+				return kExitUsage;
+			}
+		} else {
+			std::fprintf(stderr, "gazed: error: unknown option \"%s\"\n", argv[i]);
+			usage(stderr);
+			return kExitUsage;
+		}
+	}
+
+	install_signals();
+	RunSummary summary;
+	const int code = run_daemon(config, summary);
+	if (summary.frames > 0 || code == kExitOk) {
+		GAZED_LOG_INFO("summary: camera %s, %llu frames, face in %llu, %llu acquisitions, "
+			       "%llu losses, %llu skipped, %llu dropped, tracker %.2f ms/frame mean "
+			       "(max %.2f), %.1f s wall",
+			       summary.camera.c_str(), (unsigned long long)summary.frames,
+			       (unsigned long long)summary.frames_with_face,
+			       (unsigned long long)summary.acquisitions, (unsigned long long)summary.losses,
+			       (unsigned long long)summary.skipped_frames,
+			       (unsigned long long)summary.dropped_frames, summary.mean_process_ms,
+			       summary.max_process_ms, summary.wall_seconds);
+	}
+	return code;
+}

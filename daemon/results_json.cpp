@@ -1,0 +1,142 @@
+#include "daemon/results_json.h"
+
+#include <cerrno>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
+
+namespace gazed::daemon {
+
+namespace {
+
+class LineBuilder {
+public:
+	LineBuilder(char *out, std::size_t capacity) : out_(out), capacity_(capacity) {}
+
+	void add(const char *format, ...) __attribute__((format(printf, 2, 3)))
+	{
+		if (overflow_)
+			return;
+		va_list args;
+		va_start(args, format);
+		const int n = std::vsnprintf(out_ + length_, capacity_ - length_, format, args);
+		va_end(args);
+		if (n < 0 || static_cast<std::size_t>(n) >= capacity_ - length_) {
+			overflow_ = true;
+			return;
+		}
+		length_ += static_cast<std::size_t>(n);
+	}
+	std::size_t finish() { return overflow_ ? 0 : length_; }
+
+private:
+	char *out_;
+	std::size_t capacity_;
+	std::size_t length_ = 0;
+	bool overflow_ = false;
+};
+
+const char *state_name(algo::TrackState state)
+{
+	switch (state) {
+	case algo::TrackState::NoFace: return "none";
+	case algo::TrackState::Acquired: return "acquired";
+	case algo::TrackState::Tracked: return "tracked";
+	}
+	return "none";
+}
+
+// JSON has no NaN or infinity; a non-finite value is a bug upstream, written
+// as 0 so the line stays parseable.
+double finite(double v) { return v == v && v - v == 0.0 ? v : 0.0; }
+
+} // namespace
+
+std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_t capacity)
+{
+	LineBuilder line(out, capacity);
+	line.add("{\"frame\":%llu,\"t_ns\":%lld,\"seq\":%llu,\"face\":%s",
+		 static_cast<unsigned long long>(r.frame), static_cast<long long>(r.t_ns),
+		 static_cast<unsigned long long>(r.sequence), r.face ? "true" : "false");
+	if (r.face) {
+		line.add(",\"state\":\"%s\",\"fit_quality\":%.3f,\"box\":[%ld,%ld,%ld,%ld]",
+			 state_name(r.state), finite(r.fit_quality), r.face_box.left,
+			 r.face_box.top, r.face_box.right, r.face_box.bottom);
+		line.add(",\"landmarks\":[");
+		for (int i = 0; i < algo::kNumLandmarks; ++i)
+			line.add("%s[%.2f,%.2f]", i ? "," : "", finite(r.landmarks[i].x),
+				 finite(r.landmarks[i].y));
+		line.add("]");
+		if (r.head.valid) {
+			const algo::HeadPose &h = r.head;
+			line.add(",\"head\":{\"yaw_deg\":%.2f,\"pitch_deg\":%.2f,\"roll_deg\":%.2f,"
+				 "\"t_mm\":[%.1f,%.1f,%.1f],\"focal_px\":%.1f,\"calibrated\":%s,"
+				 "\"rms_px\":%.2f}",
+				 finite(h.yaw_deg), finite(h.pitch_deg), finite(h.roll_deg),
+				 finite(h.t_mm[0]), finite(h.t_mm[1]), finite(h.t_mm[2]),
+				 finite(h.focal_px), h.identity_fixed ? "true" : "false",
+				 finite(h.rms_residual_px));
+		}
+	}
+	line.add("}\n");
+	return line.finish();
+}
+
+ResultWriter::~ResultWriter() { close(); }
+
+bool ResultWriter::open(const std::string &path, std::string &error)
+{
+	close();
+	if (path == "-") {
+		fd_ = STDOUT_FILENO;
+		owns_fd_ = false;
+		return true;
+	}
+	fd_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+	if (fd_ < 0) {
+		error = path + ": cannot open results file: " + std::strerror(errno);
+		return false;
+	}
+	owns_fd_ = true;
+	return true;
+}
+
+void ResultWriter::write(const algo::FrameResult &result)
+{
+	length_ = format_result_line(result, buffer_, sizeof(buffer_));
+	if (length_ == 0) {
+		++errors_;
+		return;
+	}
+	write_line(buffer_, length_);
+}
+
+void ResultWriter::write_line(const char *line, std::size_t length)
+{
+	if (fd_ < 0)
+		return;
+	std::size_t done = 0;
+	while (done < length) {
+		const ssize_t n = ::write(fd_, line + done, length - done);
+		if (n < 0) {
+			if (errno == EINTR)
+				continue;
+			++errors_;
+			return;
+		}
+		done += static_cast<std::size_t>(n);
+	}
+	++lines_;
+}
+
+void ResultWriter::close()
+{
+	if (fd_ >= 0 && owns_fd_)
+		::close(fd_);
+	fd_ = -1;
+	owns_fd_ = false;
+}
+
+} // namespace gazed::daemon

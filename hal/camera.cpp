@@ -1,0 +1,73 @@
+// Backend selection from a camera spec "BACKEND:ARGUMENT". Each backend lives
+// in its own folder; a backend that is not built here is named in the error.
+#include "hal/camera.h"
+
+#include <array>
+
+#include "hal/replay/replay_camera.h"
+
+namespace gazed::hal {
+
+namespace {
+
+// The backends this build has, in the order they are listed in errors.
+constexpr std::array<std::string_view, 1> kBackends = { "replay" };
+
+std::string backend_list()
+{
+	std::string list;
+	for (std::string_view backend : kBackends) {
+		if (!list.empty())
+			list += ", ";
+		list += std::string(backend) + ":";
+	}
+	return list;
+}
+
+} // namespace
+
+const char *pixel_format_name(PixelFormat format)
+{
+	switch (format) {
+	case PixelFormat::Gray8:
+		return "Gray8";
+	case PixelFormat::YUYV:
+		return "YUYV";
+	case PixelFormat::NV12:
+		return "NV12";
+	case PixelFormat::MJPEG:
+		return "MJPEG";
+	case PixelFormat::BGR24:
+		return "BGR24";
+	}
+	return "unknown";
+}
+
+std::unique_ptr<Camera> create_camera(std::string_view spec, std::string &error)
+{
+	const std::size_t colon = spec.find(':');
+	if (colon == std::string_view::npos || colon == 0) {
+		error = "camera spec '" + std::string(spec) +
+			"' names no backend; expected BACKEND:ARGUMENT, this build has " +
+			backend_list();
+		return nullptr;
+	}
+	const std::string_view backend = spec.substr(0, colon);
+	const std::string_view argument = spec.substr(colon + 1);
+
+	if (backend == "replay") {
+		if (argument.empty()) {
+			error = "camera spec '" + std::string(spec) +
+				"': replay needs a path (replay:PATH to a video, image, image "
+				"folder, glob or gazed recording)";
+			return nullptr;
+		}
+		return std::make_unique<ReplayCamera>(std::string(argument));
+	}
+
+	error = "camera spec '" + std::string(spec) + "': backend '" + std::string(backend) +
+		"' is unknown or not built; this build has " + backend_list();
+	return nullptr;
+}
+
+} // namespace gazed::hal

@@ -1,0 +1,26 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Skip code: a test that cannot run here (data absent) exits 77 and ctest
+# reports it as skipped, never as passed.
+set(GAZED_SKIP_CODE 77)
+
+# Unit tests: one executable per tests/unit/test_*.cpp, label "unit".
+file(GLOB GAZED_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.cpp)
+foreach(test_source ${GAZED_UNIT_TESTS})
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE gazed_runtime GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${test_name} PRIVATE
+    GAZED_SHARED_DATA="${GAZED_SHARED_DATA}"
+    GAZED_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    GAZED_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  add_test(NAME ${test_name} COMMAND ${test_name})
+  set_tests_properties(${test_name} PROPERTIES LABELS unit SKIP_RETURN_CODE ${GAZED_SKIP_CODE})
+endforeach()
+
+# Further tests (integration, ...) each in tests/<name>.cmake.
+file(GLOB GAZED_TEST_CMAKES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
+foreach(test_cmake ${GAZED_TEST_CMAKES})
+  include(${test_cmake})
+endforeach()

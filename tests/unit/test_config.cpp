@@ -1,0 +1,150 @@
+// The config parser, through toml++ itself: every key's validation and the
+// error messages that name file, line and key.
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "daemon/config.h"
+
+using gazed::daemon::Config;
+using gazed::daemon::LogLevel;
+using gazed::daemon::load_config_file;
+using gazed::daemon::parse_config;
+
+namespace {
+
+bool parse(const std::string &text, Config &config, std::string &error)
+{
+	return parse_config(text, "test.toml", config, error);
+}
+
+} // namespace
+
+TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
+{
+	Config from_file;
+	std::string error;
+	ASSERT_TRUE(load_config_file(GAZED_SOURCE_DIR "/config/gazed.toml", from_file, error)) << error;
+	const Config built_in;
+	EXPECT_EQ(from_file.camera, built_in.camera);
+	EXPECT_EQ(from_file.landmark_model, built_in.landmark_model);
+	EXPECT_EQ(from_file.detector_upsample, built_in.detector_upsample);
+	EXPECT_FLOAT_EQ(from_file.tracker.min_fit_quality, built_in.tracker.min_fit_quality);
+	EXPECT_EQ(from_file.tracker.min_face_px, built_in.tracker.min_face_px);
+	EXPECT_EQ(from_file.tracker.head_pose.calibration_frames,
+		  built_in.tracker.head_pose.calibration_frames);
+	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.focal_px, built_in.tracker.head_pose.focal_px);
+	EXPECT_EQ(from_file.tracker.head_pose.has_principal_point,
+		  built_in.tracker.head_pose.has_principal_point);
+	EXPECT_EQ(from_file.camera_config.buffer_count, built_in.camera_config.buffer_count);
+	EXPECT_EQ(from_file.camera_config.loop, built_in.camera_config.loop);
+	EXPECT_EQ(from_file.camera_timeout_ms, built_in.camera_timeout_ms);
+	EXPECT_EQ(from_file.annotate_every, built_in.annotate_every);
+	EXPECT_EQ(from_file.log_level, built_in.log_level);
+}
+
+TEST(Config, ValuesAreApplied)
+{
+	Config config;
+	std::string error;
+	ASSERT_TRUE(parse("[camera]\nsource = \"replay:/tmp/x.mp4\"\nbuffers = 6\nloop = true\n"
+			  "[tracker]\ndetector_upsample = 0\nmin_fit_quality = 0.5\n"
+			  "[head_pose]\nfocal_px = 612.5\ncalibration_frames = 12\n"
+			  "[output]\nresults = \"-\"\n[daemon]\nlog_level = \"debug\"\nmax_frames = 7\n",
+			  config, error))
+		<< error;
+	EXPECT_EQ(config.camera, "replay:/tmp/x.mp4");
+	EXPECT_EQ(config.camera_config.buffer_count, 6);
+	EXPECT_TRUE(config.camera_config.loop);
+	EXPECT_EQ(config.detector_upsample, 0);
+	EXPECT_FLOAT_EQ(config.tracker.min_fit_quality, 0.5f);
+	EXPECT_DOUBLE_EQ(config.tracker.head_pose.focal_px, 612.5);
+	EXPECT_EQ(config.tracker.head_pose.calibration_frames, 12);
+	EXPECT_EQ(config.results, "-");
+	EXPECT_EQ(config.log_level, LogLevel::Debug);
+	EXPECT_EQ(config.max_frames, 7);
+	EXPECT_EQ(config.source_path, "test.toml");
+}
+
+TEST(Config, UnknownKeyNamesFileLineAndKey)
+{
+	Config config;
+	std::string error;
+	EXPECT_FALSE(parse("[camera]\nbuffers = 4\n\nbufers = 5\n", config, error));
+	EXPECT_NE(error.find("test.toml:4"), std::string::npos) << error;
+	EXPECT_NE(error.find("camera.bufers"), std::string::npos) << error;
+	EXPECT_NE(error.find("buffers"), std::string::npos) << "should list the known keys: " << error;
+}
+
+TEST(Config, UnknownSectionIsAnError)
+{
+	Config config;
+	std::string error;
+	EXPECT_FALSE(parse("[camra]\nsource = \"auto\"\n", config, error));
+	EXPECT_NE(error.find("test.toml:2"), std::string::npos) << error;
+	EXPECT_NE(error.find("camra.source"), std::string::npos) << error;
+}
+
+TEST(Config, BadValuesNameTheKeyAndWhy)
+{
+	struct Case {
+		const char *text;
+		const char *key;
+		const char *why;
+	};
+	const Case cases[] = {
+		{ "[camera]\nbuffers = 1\n", "camera.buffers", "between 2 and 32" },
+		{ "[camera]\nbuffers = \"four\"\n", "camera.buffers", "integer" },
+		{ "[camera]\nloop = 1\n", "camera.loop", "true or false" },
+		{ "[camera]\nsource = \"\"\n", "camera.source", "empty" },
+		{ "[tracker]\nmin_fit_quality = 1.5\n", "tracker.min_fit_quality", "between 0 and 1" },
+		{ "[tracker]\ndetector_upsample = 3\n", "tracker.detector_upsample", "between 0 and 2" },
+		{ "[head_pose]\nfocal_px = -5\n", "head_pose.focal_px", "between" },
+		{ "[daemon]\nlog_level = \"loud\"\n", "daemon.log_level", "loud" },
+	};
+	for (const Case &c : cases) {
+		Config config;
+		std::string error;
+		EXPECT_FALSE(parse(c.text, config, error)) << c.text;
+		EXPECT_NE(error.find("test.toml:2"), std::string::npos) << error;
+		EXPECT_NE(error.find(c.key), std::string::npos) << error;
+		EXPECT_NE(error.find(c.why), std::string::npos) << error;
+	}
+}
+
+TEST(Config, SyntaxErrorNamesTheLine)
+{
+	Config config;
+	std::string error;
+	EXPECT_FALSE(parse("[camera]\nbuffers = 4\nloop = = true\n", config, error));
+	EXPECT_NE(error.find("test.toml:3"), std::string::npos) << error;
+}
+
+TEST(Config, AFailedParseLeavesTheConfigUntouched)
+{
+	Config config;
+	config.camera = "replay:keep";
+	std::string error;
+	EXPECT_FALSE(parse("[camera]\nsource = \"replay:new\"\nbuffers = 99\n", config, error));
+	EXPECT_EQ(config.camera, "replay:keep");
+}
+
+TEST(Config, PrincipalPointNeedsBothCoordinates)
+{
+	Config config;
+	std::string error;
+	EXPECT_FALSE(parse("[head_pose]\nprincipal_x = 320\n", config, error));
+	EXPECT_NE(error.find("principal_y"), std::string::npos) << error;
+	ASSERT_TRUE(parse("[head_pose]\nprincipal_x = 320\nprincipal_y = 200\n", config, error)) << error;
+	EXPECT_TRUE(config.tracker.head_pose.has_principal_point);
+	EXPECT_DOUBLE_EQ(config.tracker.head_pose.cy, 200.0);
+}
+
+TEST(Config, MissingFileIsAnError)
+{
+	Config config;
+	std::string error;
+	EXPECT_FALSE(load_config_file("/nonexistent/gazed.toml", config, error));
+	EXPECT_NE(error.find("/nonexistent/gazed.toml"), std::string::npos) << error;
+}

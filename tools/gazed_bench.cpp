@@ -1,0 +1,196 @@
+// gazed-bench --input PATH [--frames N] [--repeat R]
+//
+// Decodes the input into memory first, then runs the tracker over it with
+// per-stage timing and every heap allocation counted, and dlib's own
+// shape_predictor on the same frames and boxes in the same process, so the
+// ratio compares like with like. Last line:
+//   bench: N frames, landmarks X ms/frame, dlib Y ms/frame, ratio R,
+//          total Z ms/frame, allocations/frame A
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <time.h>
+#include <vector>
+
+#include <dlib/image_processing.h>
+
+#include "algo/dlib_face_detector.h"
+#include "algo/tracker.h"
+#include "daemon/frame_store.h"
+#include "daemon/landmark_model.h"
+#include "daemon/results_json.h"
+#include "tests/support/alloc_counter.h"
+
+using namespace gazed;
+
+namespace {
+
+std::int64_t now_ns()
+{
+	timespec ts;
+	clock_gettime(CLOCK_MONOTONIC, &ts);
+	return std::int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+class Clock final : public algo::StageClock {
+public:
+	std::int64_t now_ns() override { return ::now_ns(); }
+};
+
+// dlib's generic image interface over our grey view, so dlib reads the very
+// same pixels without a copy.
+// (found by argument-dependent lookup, so they live beside the type).
+struct DlibGrey {
+	const algo::GrayImageView *view;
+};
+long num_rows(const DlibGrey &g) { return g.view->height; }
+long num_columns(const DlibGrey &g) { return g.view->width; }
+const void *image_data(const DlibGrey &g) { return g.view->data; }
+long width_step(const DlibGrey &g) { return g.view->stride; }
+
+} // namespace
+
+namespace dlib {
+template <> struct image_traits<DlibGrey> {
+	typedef unsigned char pixel_type;
+};
+} // namespace dlib
+
+int main(int argc, char **argv)
+{
+	std::string input;
+	std::size_t max_frames = 300;
+	int repeat = 1;
+	for (int i = 1; i < argc; ++i) {
+		const std::string arg = argv[i];
+		if (arg == "--input" && i + 1 < argc)
+			input = argv[++i];
+		else if (arg == "--frames" && i + 1 < argc)
+			max_frames = std::strtoul(argv[++i], nullptr, 10);
+		else if (arg == "--repeat" && i + 1 < argc)
+			repeat = std::max(1, std::atoi(argv[++i]));
+		else {
+			std::fprintf(stderr, "usage: gazed-bench --input PATH [--frames N] [--repeat R]\n");
+			return 2;
+		}
+	}
+	if (input.empty()) {
+		std::fprintf(stderr, "usage: gazed-bench --input PATH [--frames N] [--repeat R]\n");
+		return 2;
+	}
+	const std::string spec = input.find(':') == std::string::npos ? "replay:" + input : input;
+
+	std::vector<daemon::StoredFrame> frames;
+	std::string error;
+	if (!daemon::load_frames(spec, max_frames, frames, error) || frames.empty()) {
+		std::fprintf(stderr, "gazed-bench: %s: %s\n", input.c_str(),
+			     error.empty() ? "no frames" : error.c_str());
+		return 5;
+	}
+	algo::ShapePredictorModel model;
+	if (!daemon::load_dlib_landmark_model(GAZED_DLIB_LANDMARK_MODEL, model, error)) {
+		std::fprintf(stderr, "gazed-bench: %s\n", error.c_str());
+		return 4;
+	}
+	dlib::shape_predictor dlib_predictor;
+	dlib::deserialize(GAZED_DLIB_LANDMARK_MODEL) >> dlib_predictor;
+
+	algo::DlibFaceDetector detector(1);
+	algo::Tracker tracker;
+	Clock clock;
+	tracker.set_clock(&clock);
+	if (!tracker.configure(algo::TrackerConfig{}, model, detector, frames[0].width,
+			       frames[0].height, error)) {
+		std::fprintf(stderr, "gazed-bench: %s\n", error.c_str());
+		return 3;
+	}
+
+	struct Sums {
+		double detect = 0, landmarks = 0, head = 0, format = 0, total = 0;
+	} sums;
+	std::uint64_t processed = 0, tracked = 0, tracked_allocations = 0, all_allocations = 0;
+	std::vector<std::pair<std::size_t, algo::RectI>> boxes;
+	algo::FrameResult result;
+	char line[daemon::kResultLineCapacity];
+
+	for (int r = 0; r < repeat; ++r) {
+		tracker.reset();
+		for (std::size_t i = 0; i < frames.size(); ++i) {
+			test::AllocationScope scope;
+			const std::int64_t t0 = now_ns();
+			tracker.process(frames[i].view(), i, frames[i].t_ns, frames[i].sequence, result);
+			const std::int64_t t1 = now_ns();
+			daemon::format_result_line(result, line, sizeof(line));
+			const std::int64_t t2 = now_ns();
+			const std::uint64_t allocations = scope.count();
+
+			const algo::StageTimes &st = tracker.last_stage_times();
+			sums.detect += double(st.ns[int(algo::Stage::Detect)]);
+			sums.landmarks += double(st.ns[int(algo::Stage::Landmarks)]);
+			sums.head += double(st.ns[int(algo::Stage::HeadPose)]);
+			sums.format += double(t2 - t1);
+			sums.total += double(t2 - t0);
+			++processed;
+			all_allocations += allocations;
+			if (result.state == algo::TrackState::Tracked) {
+				++tracked;
+				tracked_allocations += allocations;
+			}
+			if (result.face && r == 0)
+				boxes.emplace_back(i, result.face_box);
+		}
+	}
+
+	// Ours and dlib's on the same frames and boxes, alternating, so that
+	// both see the same cache and clock conditions.
+	std::vector<algo::Point2f> points(model.num_landmarks);
+	algo::ShapePredictor ours;
+	if (!ours.configure(model, error)) {
+		std::fprintf(stderr, "gazed-bench: %s\n", error.c_str());
+		return 3;
+	}
+	double ours_ns = 0, dlib_ns = 0;
+	std::uint64_t calls = 0;
+	for (int r = 0; r < repeat; ++r) {
+		for (const auto &[index, box] : boxes) {
+			const algo::GrayImageView view = frames[index].view();
+			const DlibGrey grey{ &view };
+			const dlib::rectangle rect(box.left, box.top, box.right, box.bottom);
+			std::int64_t t0 = now_ns();
+			ours.predict(view, box, points.data());
+			std::int64_t t1 = now_ns();
+			const dlib::full_object_detection shape = dlib_predictor(grey, rect);
+			std::int64_t t2 = now_ns();
+			ours_ns += double(t1 - t0);
+			dlib_ns += double(t2 - t1);
+			++calls;
+			if (shape.num_parts() != std::size_t(model.num_landmarks))
+				return 1;
+		}
+	}
+
+	const double n = double(processed);
+	std::printf("input: %s, %zu frames x %d, %dx%d\n", input.c_str(), frames.size(), repeat,
+		    frames[0].width, frames[0].height);
+	std::printf("stage detect: %.3f ms/frame (runs only while no face is tracked; %llu acquisitions)\n",
+		    sums.detect / n * 1e-6, (unsigned long long)tracker.acquisitions());
+	std::printf("stage landmarks: %.3f ms/frame\n", sums.landmarks / n * 1e-6);
+	std::printf("stage head pose: %.3f ms/frame\n", sums.head / n * 1e-6);
+	std::printf("stage result json: %.3f ms/frame\n", sums.format / n * 1e-6);
+	std::printf("tracked frames: %llu of %llu, allocations in them %llu; in all frames %llu "
+		    "(acquisition allocates)\n",
+		    (unsigned long long)tracked, (unsigned long long)processed,
+		    (unsigned long long)tracked_allocations, (unsigned long long)all_allocations);
+	if (calls == 0) {
+		std::fprintf(stderr, "gazed-bench: no face found; no landmark comparison\n");
+		return 1;
+	}
+	const double x = ours_ns / double(calls) * 1e-6, y = dlib_ns / double(calls) * 1e-6;
+	std::printf("paired predictor calls: %llu (same frames and boxes)\n", (unsigned long long)calls);
+	std::printf("bench: %llu frames, landmarks %.3f ms/frame, dlib %.3f ms/frame, ratio %.3f, "
+		    "total %.3f ms/frame, allocations/frame %.3f\n",
+		    (unsigned long long)processed, x, y, x / y, sums.total / n * 1e-6,
+		    tracked ? double(tracked_allocations) / double(tracked) : 0.0);
+	return 0;
+}
