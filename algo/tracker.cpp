@@ -108,17 +108,116 @@ float Tracker::fit_quality(const RectI &box, const HeadPose &head) const
 
 RectI Tracker::tracking_box() const
 {
-	const RectI fitted = box_from_shape(*model_, shape_.data());
-	if (fitted.empty())
-		return fitted;
-	const double w = double(fitted.right - fitted.left);
-	const double h = double(fitted.bottom - fitted.top);
-	const double cx = 0.5 * double(fitted.left + fitted.right) + framing_.offset_x * w;
-	const double cy = 0.5 * double(fitted.top + fitted.bottom) + framing_.offset_y * h;
-	const double half_w = 0.5 * w * framing_.scale_x;
-	const double half_h = 0.5 * h * framing_.scale_y;
-	return RectI{ std::lround(cx - half_w), std::lround(cy - half_h), std::lround(cx + half_w),
-		      std::lround(cy + half_h) };
+	const double half_w = 0.5 * followed_.width, half_h = 0.5 * followed_.height;
+	return RectI{ std::lround(followed_.cx - half_w), std::lround(followed_.cy - half_h),
+		      std::lround(followed_.cx + half_w), std::lround(followed_.cy + half_h) };
+}
+
+// Moves the followed box with the landmarks: by the shift of their centroid
+// and the change of their spread since the last frame. detected: the
+// detector's box in an acquisition frame.
+void Tracker::follow_shape(const RectI *detected, std::uint64_t frame)
+{
+	double cx = 0.0, cy = 0.0;
+	for (const Point2f &p : shape_) {
+		cx += p.x;
+		cy += p.y;
+	}
+	cx /= kNumLandmarks;
+	cy /= kNumLandmarks;
+	double spread = 0.0;
+	for (const Point2f &p : shape_)
+		spread += (p.x - cx) * (p.x - cx) + (p.y - cy) * (p.y - cy);
+	spread = std::sqrt(spread / kNumLandmarks);
+
+	if (detected) {
+		followed_.cx = 0.5 * double(detected->left + detected->right);
+		followed_.cy = 0.5 * double(detected->top + detected->bottom);
+		followed_.width = double(detected->right - detected->left);
+		followed_.height = double(detected->bottom - detected->top);
+	} else if (followed_.shape_spread > 0.0 && spread > 0.0) {
+		const double scale = spread / followed_.shape_spread;
+		followed_.cx += cx - followed_.shape_cx;
+		followed_.cy += cy - followed_.shape_cy;
+		followed_.width *= scale;
+		followed_.height *= scale;
+	}
+	followed_.shape_cx = cx;
+	followed_.shape_cy = cy;
+	followed_.shape_spread = spread;
+
+	Snapshot &snapshot = history_[frame % kHistory];
+	snapshot.frame = frame;
+	snapshot.track = track_;
+	snapshot.box = tracking_box();
+	snapshot.shape_cx = cx;
+	snapshot.shape_cy = cy;
+	snapshot.shape_spread = spread;
+}
+
+void Tracker::drop_face()
+{
+	++losses_;
+	tracking_ = false;
+	head_pose_.reset_tracking();
+}
+
+namespace {
+
+double overlap(const RectI &a, const RectI &b)
+{
+	const long left = std::max(a.left, b.left), right = std::min(a.right, b.right);
+	const long top = std::max(a.top, b.top), bottom = std::min(a.bottom, b.bottom);
+	if (right < left || bottom < top)
+		return 0.0;
+	const double shared = double(right - left + 1) * double(bottom - top + 1);
+	return shared / (double(a.area()) + double(b.area()) - shared);
+}
+
+} // namespace
+
+void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count)
+{
+	const Snapshot &then = history_[detected_frame % kHistory];
+	if (!tracking_ || then.frame != detected_frame || then.track != track_)
+		return;
+
+	const RectI *match = nullptr;
+	double best = 0.3;   // intersection over union that counts as the same face
+	int usable = 0;
+	for (int i = 0; i < count; ++i) {
+		if (faces[i].width() < config_.min_face_px)
+			continue;
+		++usable;
+		const double o = overlap(faces[i], then.box);
+		if (o >= best) {
+			best = o;
+			match = &faces[i];
+		}
+	}
+	if (match) {
+		// The detector's framing of this face, carried forward by the
+		// landmarks' motion since that frame.
+		const double scale = then.shape_spread > 0.0
+					     ? followed_.shape_spread / then.shape_spread
+					     : 1.0;
+		followed_.cx = 0.5 * double(match->left + match->right) +
+			       (followed_.shape_cx - then.shape_cx);
+		followed_.cy = 0.5 * double(match->top + match->bottom) +
+			       (followed_.shape_cy - then.shape_cy);
+		followed_.width = double(match->right - match->left) * scale;
+		followed_.height = double(match->bottom - match->top) * scale;
+		verify_misses_ = 0;
+		++confirmed_;
+		return;
+	}
+	// Other faces but not ours: we follow something that is no face. No face
+	// at all: the detector may just miss a turned face, so only twice.
+	if (usable > 0 || ++verify_misses_ >= 2) {
+		++rejected_;
+		verify_misses_ = 0;
+		drop_face();
+	}
 }
 
 void Tracker::process(const GrayImageView &image, std::uint64_t frame, std::int64_t t_ns,
@@ -143,9 +242,7 @@ void Tracker::process(const GrayImageView &image, std::uint64_t frame, std::int6
 			state = TrackState::Tracked;
 			if (box.width() < config_.min_face_px) {
 				// A collapsed shape: nothing left to follow.
-				++losses_;
-				tracking_ = false;
-				head_pose_.reset_tracking();
+				drop_face();
 				continue;
 			}
 		} else {
@@ -158,26 +255,13 @@ void Tracker::process(const GrayImageView &image, std::uint64_t frame, std::int6
 			}
 			state = TrackState::Acquired;
 			++acquisitions_;
+			++track_;
+			verify_misses_ = 0;
 		}
 
 		std::int64_t t0 = now();
 		predictor_.predict(image, box, shape_.data());
 		times_.ns[static_cast<int>(Stage::Landmarks)] += now() - t0;
-
-		if (state == TrackState::Acquired) {
-			const RectI fitted = box_from_shape(*model_, shape_.data());
-			framing_ = BoxFraming{};
-			if (!fitted.empty() && fitted.right > fitted.left && fitted.bottom > fitted.top) {
-				const double w = double(fitted.right - fitted.left);
-				const double h = double(fitted.bottom - fitted.top);
-				framing_.scale_x = double(box.right - box.left) / w;
-				framing_.scale_y = double(box.bottom - box.top) / h;
-				framing_.offset_x = (0.5 * double(box.left + box.right) -
-						     0.5 * double(fitted.left + fitted.right)) / w;
-				framing_.offset_y = (0.5 * double(box.top + box.bottom) -
-						     0.5 * double(fitted.top + fitted.bottom)) / h;
-			}
-		}
 
 		t0 = now();
 		HeadPose head;
@@ -188,12 +272,11 @@ void Tracker::process(const GrayImageView &image, std::uint64_t frame, std::int6
 		// A detector hit stands on its own; a followed shape must keep
 		// explaining a face.
 		if (state == TrackState::Tracked && quality < config_.min_fit_quality) {
-			++losses_;
-			tracking_ = false;
-			head_pose_.reset_tracking();
+			drop_face();
 			continue;
 		}
 
+		follow_shape(state == TrackState::Acquired ? &box : nullptr, frame);
 		tracking_ = true;
 		out.face = true;
 		out.state = state;

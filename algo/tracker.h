@@ -52,6 +52,15 @@ public:
 	// Forget the tracked face (and its temporal state; identity is kept).
 	void reset();
 
+	// The detector's faces in an earlier frame (a verification that runs
+	// beside the loop, see daemon/frame_processor.h). If the face followed
+	// since then is among them, the followed box takes the detector's
+	// framing again; if the detector found other faces but not this one, or
+	// nothing twice in a row, the face is dropped and acquired anew.
+	void verify(std::uint64_t detected_frame, const RectI *faces, int count);
+	std::uint64_t verifications_confirmed() const { return confirmed_; }
+	std::uint64_t verifications_rejected() const { return rejected_; }
+
 	void set_clock(StageClock *clock) { clock_ = clock; }
 	const StageTimes &last_stage_times() const { return times_; }
 
@@ -79,13 +88,31 @@ private:
 	std::array<Point2f, kNumLandmarks> shape_{};
 	std::array<RectI, kMaxFaces> boxes_{};
 
-	// How the detector framed this face relative to box_from_shape() of its
-	// landmarks (scale and centre offset, in box units), measured at
-	// acquisition. Tracking boxes keep the detector's framing, which is what
-	// the landmark model was trained on.
-	struct BoxFraming {
-		double scale_x = 1.0, scale_y = 1.0, offset_x = 0.0, offset_y = 0.0;
-	} framing_;
+	// The box the next frame's landmarks start from. Set by the detector at
+	// acquisition, then moved and scaled with the landmarks from frame to
+	// frame, so it keeps the detector's framing of this face (what the
+	// landmark model was trained on) without the detector's jitter.
+	struct FollowedBox {
+		double cx = 0.0, cy = 0.0, width = 0.0, height = 0.0;
+		double shape_cx = 0.0, shape_cy = 0.0, shape_spread = 0.0;
+	} followed_;
+	void follow_shape(const RectI *detected, std::uint64_t frame);
+	void drop_face();
+
+	// Recent followed boxes, so a verification of frame k can be compared
+	// with what was followed in frame k.
+	struct Snapshot {
+		std::uint64_t frame = ~std::uint64_t(0);
+		std::uint64_t track = 0;
+		RectI box;
+		double shape_cx = 0.0, shape_cy = 0.0, shape_spread = 0.0;
+	};
+	static constexpr int kHistory = 128;
+	std::array<Snapshot, kHistory> history_{};
+	std::uint64_t track_ = 0;       // counts acquisitions: which face a snapshot is of
+	int verify_misses_ = 0;
+	std::uint64_t confirmed_ = 0;
+	std::uint64_t rejected_ = 0;
 
 	StageClock *clock_ = nullptr;
 	StageTimes times_;

@@ -108,6 +108,7 @@ const std::vector<Key> &keys()
 			  return true;
 		  }) },
 		{ "tracker", "detector_upsample", integer(0, 2, [](Config &c, std::int64_t v) { c.detector_upsample = int(v); }) },
+		{ "tracker", "verify_interval", integer(0, 100000, [](Config &c, std::int64_t v) { c.verify_interval = int(v); }) },
 		{ "tracker", "min_fit_quality", number(0.0, 1.0, [](Config &c, double v) { c.tracker.min_fit_quality = float(v); }) },
 		{ "tracker", "min_face_px", integer(8, 4096, [](Config &c, std::int64_t v) { c.tracker.min_face_px = int(v); }) },
 

@@ -24,6 +24,7 @@ struct Config {
 	// [tracker]
 	std::string landmark_model = GAZED_DLIB_LANDMARK_MODEL;
 	int detector_upsample = 1;
+	int verify_interval = 15;             // frames between face verifications, 0: off
 	algo::TrackerConfig tracker;
 
 	// [head_pose] principal point; -1 for the image centre. Both or neither.

@@ -11,9 +11,8 @@
 #include <sys/stat.h>
 #include <time.h>
 
-#include "algo/dlib_face_detector.h"
-#include "algo/tracker.h"
 #include "daemon/annotate.h"
+#include "daemon/frame_processor.h"
 #include "daemon/landmark_model.h"
 #include "daemon/log.h"
 #include "daemon/results_json.h"
@@ -58,7 +57,16 @@ bool make_directory(const std::string &path, std::string &error)
 }
 
 // Applies what a SIGHUP reload may change without restarting the camera.
-void reload_config(Config &active, algo::Tracker &tracker, ServiceNotifier &notifier)
+FrameProcessorConfig processor_config(const Config &config)
+{
+	FrameProcessorConfig out;
+	out.tracker = config.tracker;
+	out.detector_upsample = config.detector_upsample;
+	out.verify_interval = config.verify_interval;
+	return out;
+}
+
+void reload_config(Config &active, FrameProcessor &processor, ServiceNotifier &notifier)
 {
 	notifier.reloading();
 	if (active.source_path.empty()) {
@@ -80,7 +88,7 @@ void reload_config(Config &active, algo::Tracker &tracker, ServiceNotifier &noti
 	active.tracker.min_face_px = fresh.tracker.min_face_px;
 	active.log_level = fresh.log_level;
 	active.annotate_every = fresh.annotate_every;
-	tracker.update_thresholds(active.tracker);
+	processor.update_thresholds(processor_config(active));
 	set_log_level(active.log_level);
 	GAZED_LOG_INFO("reloaded %s", active.source_path.c_str());
 	notifier.reload_done();
@@ -152,10 +160,9 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	GAZED_LOG_INFO("camera %s: %dx%d at %.2f fps", camera->describe().c_str(), camera->width(),
 		       camera->height(), camera->frame_rate());
 
-	algo::DlibFaceDetector detector(config.detector_upsample);
-	auto tracker = std::make_unique<algo::Tracker>();
-	if (!tracker->configure(config.tracker, model, detector, camera->width(), camera->height(),
-				error)) {
+	auto processor = std::make_unique<FrameProcessor>();
+	if (!processor->configure(processor_config(config), model, camera->width(), camera->height(),
+				  error)) {
 		GAZED_LOG_ERROR("%s", error.c_str());
 		return kExitConfig;
 	}
@@ -191,7 +198,7 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		if (config.max_frames > 0 && static_cast<std::int64_t>(summary.frames) >= config.max_frames)
 			break;
 		if (g_reload.exchange(false))
-			reload_config(config, *tracker, notifier);
+			reload_config(config, *processor, notifier);
 
 		hal::FrameView frame;
 		const hal::CaptureStatus status = camera->acquire(frame, 100);
@@ -225,7 +232,7 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 
 		const algo::GrayImageView image{ frame.data, frame.width, frame.height, frame.stride };
 		const std::int64_t t0 = monotonic_ns();
-		tracker->process(image, summary.frames, frame.t_ns, frame.sequence, result);
+		processor->process(image, summary.frames, frame.t_ns, frame.sequence, result);
 		const double process_ms = double(monotonic_ns() - t0) * 1e-6;
 		process_ms_sum += process_ms;
 		summary.max_process_ms = std::max(summary.max_process_ms, process_ms);
@@ -269,8 +276,8 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 			exit_code = kExitOutput;
 	}
 	summary.skipped_frames = camera->skipped_frames();
-	summary.acquisitions = tracker->acquisitions();
-	summary.losses = tracker->losses();
+	summary.acquisitions = processor->tracker().acquisitions();
+	summary.losses = processor->tracker().losses();
 	summary.result_write_errors = results->write_errors();
 	summary.mean_process_ms = summary.frames ? process_ms_sum / double(summary.frames) : 0.0;
 	summary.wall_seconds = double(monotonic_ns() - run_start) * 1e-9;

@@ -1,6 +1,7 @@
 // The steady-state tracker loop (a tracked face, frame in, result out)
-// performs no heap allocation: every malloc in the process is counted while
-// real frames are tracked after warm-up.
+// performs no heap allocation: every malloc of the loop's thread is counted
+// while real frames are tracked after warm-up, with the daemon's own frame
+// processor (whose face verifier allocates on its own thread, by design).
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -8,8 +9,7 @@
 
 #include <gtest/gtest.h>
 
-#include "algo/dlib_face_detector.h"
-#include "algo/tracker.h"
+#include "daemon/frame_processor.h"
 #include "daemon/landmark_model.h"
 #include "daemon/results_json.h"
 #include "tests/support/alloc_counter.h"
@@ -23,16 +23,16 @@ struct LoopCount {
 	std::uint64_t tracked_frames = 0;
 	std::uint64_t tracked_allocations = 0;
 	std::uint64_t other_frames = 0;
+	std::uint64_t verifications = 0;
 };
 
 LoopCount count_loop(const algo::ShapePredictorModel &model,
 		     const std::vector<daemon::StoredFrame> &frames, std::size_t warm_up)
 {
-	algo::DlibFaceDetector detector(1);
-	algo::Tracker tracker;
+	daemon::FrameProcessor processor;
 	std::string error;
-	EXPECT_TRUE(tracker.configure(algo::TrackerConfig{}, model, detector, frames[0].width,
-				      frames[0].height, error))
+	EXPECT_TRUE(processor.configure(daemon::FrameProcessorConfig{}, model, frames[0].width,
+					frames[0].height, error))
 		<< error;
 	algo::FrameResult result;
 	char line[daemon::kResultLineCapacity];
@@ -41,7 +41,7 @@ LoopCount count_loop(const algo::ShapePredictorModel &model,
 		std::uint64_t allocations;
 		{
 			test::AllocationScope scope;
-			tracker.process(frames[i].view(), i, frames[i].t_ns, frames[i].sequence, result);
+			processor.process(frames[i].view(), i, frames[i].t_ns, frames[i].sequence, result);
 			EXPECT_GT(daemon::format_result_line(result, line, sizeof(line)), 0u);
 			allocations = scope.count();
 		}
@@ -56,6 +56,8 @@ LoopCount count_loop(const algo::ShapePredictorModel &model,
 			++count.other_frames;
 		}
 	}
+	count.verifications = processor.tracker().verifications_confirmed() +
+			      processor.tracker().verifications_rejected();
 	return count;
 }
 
@@ -87,6 +89,8 @@ TEST(SteadyStateAllocations, BundledReplayTrackedFramesAllocateNothing)
 		    (unsigned long long)count.tracked_allocations);
 	// The test proves something only if the face was really tracked.
 	EXPECT_GE(count.tracked_frames, frames.size() - 30 - 2);
+	// The verifier ran beside the loop while it was counted.
+	EXPECT_GE(count.verifications, 3u);
 	EXPECT_EQ(count.tracked_allocations, 0u);
 }
 

@@ -1,9 +1,10 @@
-// Counts heap allocations in this process: malloc and friends are replaced
-// (forwarding to glibc's own), so operator new, which uses malloc, is counted
-// too. Include in exactly one .cpp of a test executable.
+// Counts heap allocations made by the calling thread: malloc and friends are
+// replaced (forwarding to glibc's own), so operator new, which uses malloc, is
+// counted too. Per thread, because the face verifier's thread allocates by
+// design (daemon/frame_processor.h) while the frame loop must not. Include in
+// exactly one .cpp of a test executable.
 #pragma once
 
-#include <atomic>
 #include <cstddef>
 #include <cstdint>
 
@@ -17,15 +18,15 @@ void __libc_free(void *);
 
 namespace gazed::test {
 
-inline std::atomic<bool> g_count_allocations{ false };
-inline std::atomic<std::uint64_t> g_allocations{ 0 };
+inline thread_local bool g_count_allocations = false;
+inline thread_local std::uint64_t g_allocations = 0;
 
-// Counts allocations while alive.
+// Counts this thread's allocations while alive.
 class AllocationScope {
 public:
-	AllocationScope() : start_(g_allocations.load()) { g_count_allocations = true; }
+	AllocationScope() : start_(g_allocations) { g_count_allocations = true; }
 	~AllocationScope() { g_count_allocations = false; }
-	std::uint64_t count() const { return g_allocations.load() - start_; }
+	std::uint64_t count() const { return g_allocations - start_; }
 
 private:
 	std::uint64_t start_;
@@ -35,8 +36,8 @@ private:
 
 #define GAZED_COUNT() \
 	do { \
-		if (gazed::test::g_count_allocations.load(std::memory_order_relaxed)) \
-			gazed::test::g_allocations.fetch_add(1, std::memory_order_relaxed); \
+		if (gazed::test::g_count_allocations) \
+			++gazed::test::g_allocations; \
 	} while (0)
 
 extern "C" {

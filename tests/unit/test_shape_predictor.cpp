@@ -32,7 +32,7 @@ namespace {
 std::atomic<std::uint64_t> g_news{ 0 };
 void *counted_new(std::size_t size)
 {
-	if (gazed::test::g_count_allocations.load(std::memory_order_relaxed))
+	if (gazed::test::g_count_allocations)
 		g_news.fetch_add(1, std::memory_order_relaxed);
 	void *p = std::malloc(size ? size : 1);
 	if (!p)
@@ -41,7 +41,7 @@ void *counted_new(std::size_t size)
 }
 void *counted_new_aligned(std::size_t size, std::align_val_t alignment)
 {
-	if (gazed::test::g_count_allocations.load(std::memory_order_relaxed))
+	if (gazed::test::g_count_allocations)
 		g_news.fetch_add(1, std::memory_order_relaxed);
 	void *p = nullptr;
 	if (posix_memalign(&p, static_cast<std::size_t>(alignment), size ? size : 1) != 0)

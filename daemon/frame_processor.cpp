@@ -1,0 +1,122 @@
+#include "daemon/frame_processor.h"
+
+#include <algorithm>
+#include <cstring>
+
+namespace gazed::daemon {
+
+FaceVerifier::~FaceVerifier() { stop(); }
+
+bool FaceVerifier::start(int width, int height, int upsample, std::string &error)
+{
+	stop();
+	if (width <= 0 || height <= 0) {
+		error = "face verifier: bad frame size";
+		return false;
+	}
+	width_ = width;
+	height_ = height;
+	pixels_.assign(static_cast<std::size_t>(width) * height, 0);
+	detector_ = std::make_unique<algo::DlibFaceDetector>(upsample);
+	quit_ = false;
+	job_ready_ = job_done_ = pending_ = false;
+	thread_ = std::thread([this] { run(); });
+	return true;
+}
+
+void FaceVerifier::stop()
+{
+	if (!thread_.joinable())
+		return;
+	{
+		std::lock_guard<std::mutex> lock(mutex_);
+		quit_ = true;
+	}
+	wake_.notify_one();
+	thread_.join();
+	pending_ = false;
+}
+
+void FaceVerifier::submit(std::uint64_t frame, const algo::GrayImageView &image)
+{
+	for (int y = 0; y < height_; ++y)
+		std::memcpy(pixels_.data() + static_cast<std::size_t>(y) * width_,
+			    image.data + static_cast<std::size_t>(y) * image.stride,
+			    static_cast<std::size_t>(width_));
+	{
+		std::lock_guard<std::mutex> lock(mutex_);
+		job_ready_ = true;
+		job_done_ = false;
+	}
+	job_frame_ = frame;
+	pending_ = true;
+	wake_.notify_one();
+}
+
+int FaceVerifier::collect(algo::RectI *faces, int capacity)
+{
+	std::unique_lock<std::mutex> lock(mutex_);
+	done_.wait(lock, [this] { return job_done_; });
+	pending_ = false;
+	const int count = std::min(capacity, face_count_);
+	std::copy_n(faces_.begin(), count, faces);
+	return count;
+}
+
+void FaceVerifier::run()
+{
+	for (;;) {
+		{
+			std::unique_lock<std::mutex> lock(mutex_);
+			wake_.wait(lock, [this] { return job_ready_ || quit_; });
+			if (quit_)
+				return;
+			job_ready_ = false;
+		}
+		const algo::GrayImageView image{ pixels_.data(), width_, height_, width_ };
+		const int count = detector_->detect(image, faces_.data(), kMaxFaces);
+		{
+			std::lock_guard<std::mutex> lock(mutex_);
+			face_count_ = count;
+			job_done_ = true;
+		}
+		done_.notify_one();
+	}
+}
+
+bool FrameProcessor::configure(const FrameProcessorConfig &config,
+			       const algo::ShapePredictorModel &model, int width, int height,
+			       std::string &error)
+{
+	config_ = config;
+	detector_ = std::make_unique<algo::DlibFaceDetector>(config.detector_upsample);
+	tracker_ = std::make_unique<algo::Tracker>();
+	if (!tracker_->configure(config.tracker, model, *detector_, width, height, error))
+		return false;
+	verifier_.stop();
+	if (config.verify_interval > 0 &&
+	    !verifier_.start(width, height, config.detector_upsample, error))
+		return false;
+	return true;
+}
+
+void FrameProcessor::update_thresholds(const FrameProcessorConfig &config)
+{
+	tracker_->update_thresholds(config.tracker);
+}
+
+void FrameProcessor::process(const algo::GrayImageView &image, std::uint64_t frame,
+			     std::int64_t t_ns, std::uint64_t sequence, algo::FrameResult &out)
+{
+	const std::uint64_t interval = static_cast<std::uint64_t>(config_.verify_interval);
+	if (interval > 0 && verifier_.pending() && frame >= verifier_.pending_frame() + interval) {
+		const std::uint64_t detected_frame = verifier_.pending_frame();
+		const int count = verifier_.collect(verified_.data(), FaceVerifier::kMaxFaces);
+		tracker_->verify(detected_frame, verified_.data(), count);
+	}
+	tracker_->process(image, frame, t_ns, sequence, out);
+	if (interval > 0 && !verifier_.pending() && out.state == algo::TrackState::Tracked)
+		verifier_.submit(frame, image);
+}
+
+} // namespace gazed::daemon
