@@ -88,11 +88,30 @@ bool Tracker::acquire(const GrayImageView &image, RectI &box)
 }
 
 // 1 for a shape the 3D model explains well, falling to 0 as the reprojection
-// residual approaches a fifth of the eye distance, or as the face leaves the
-// image.
-float Tracker::fit_quality(const RectI &box, const HeadPose &head) const
+// residual approaches a fifth of the eye distance, as the face leaves the
+// image, or where the landmarks sit on a featureless patch (a covered lens, a
+// blank wall: the cascade draws a face-shaped shape anywhere).
+float Tracker::fit_quality(const GrayImageView &image, const RectI &box,
+			   const HeadPose &head) const
 {
 	if (!head.valid)
+		return 0.0f;
+	double sum = 0.0, sum_squares = 0.0;
+	int samples = 0;
+	for (const Point2f &p : shape_) {
+		const long x = std::lround(p.x), y = std::lround(p.y);
+		if (!image.contains(x, y))
+			continue;
+		const double v = image.at(x, y);
+		sum += v;
+		sum_squares += v * v;
+		++samples;
+	}
+	if (samples < kNumLandmarks / 2)
+		return 0.0f;
+	const double mean = sum / samples;
+	const double contrast = std::sqrt(std::max(0.0, sum_squares / samples - mean * mean));
+	if (contrast < kMinLandmarkContrast)
 		return 0.0f;
 	const Point2f right_eye = mean_of(shape_, 36, 6);
 	const Point2f left_eye = mean_of(shape_, 42, 6);
@@ -268,7 +287,7 @@ void Tracker::process(const GrayImageView &image, std::uint64_t frame, std::int6
 		head_pose_.update(shape_.data(), head);
 		times_.ns[static_cast<int>(Stage::HeadPose)] += now() - t0;
 
-		const float quality = fit_quality(box, head);
+		const float quality = fit_quality(image, box, head);
 		// A detector hit stands on its own; a followed shape must keep
 		// explaining a face.
 		if (state == TrackState::Tracked && quality < config_.min_fit_quality) {

@@ -73,7 +73,10 @@ private:
 
 	bool acquire(const GrayImageView &image, RectI &box);
 	RectI tracking_box() const;
-	float fit_quality(const RectI &box, const HeadPose &head) const;
+	float fit_quality(const GrayImageView &image, const RectI &box, const HeadPose &head) const;
+	// Grey levels (standard deviation under the 68 points) below which the
+	// landmarks sit on no face.
+	static constexpr double kMinLandmarkContrast = 6.0;
 	std::int64_t now() { return clock_ ? clock_->now_ns() : 0; }
 
 	TrackerConfig config_;

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <vector>
 #include <sys/stat.h>
 #include <time.h>
 
@@ -34,15 +35,17 @@ std::int64_t monotonic_ns()
 	return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
-bool camera_device_present()
+std::vector<std::string> camera_devices()
 {
+	std::vector<std::string> devices;
 	std::error_code ec;
 	for (const auto &entry : std::filesystem::directory_iterator("/dev", ec)) {
 		const std::string name = entry.path().filename().string();
 		if (name.rfind("video", 0) == 0)
-			return true;
+			devices.push_back(entry.path().string());
 	}
-	return false;
+	std::sort(devices.begin(), devices.end());
+	return devices;
 }
 
 bool make_directory(const std::string &path, std::string &error)
@@ -104,24 +107,17 @@ public:
 void request_stop() { g_stop = true; }
 void request_reload() { g_reload = true; }
 
-bool resolve_camera_spec(const std::string &spec, std::string &resolved, std::string &error)
+std::vector<std::string> camera_candidates(const std::string &spec)
 {
-	if (spec != "auto") {
-		resolved = spec;
-		return true;
-	}
-	if (camera_device_present())
-		GAZED_LOG_WARN("a camera device exists under /dev, but this build has no live "
-			       "camera backend yet; using the bundled replay");
-	const std::string bundled = GAZED_BUNDLED_REPLAY;
-	std::error_code ec;
-	if (!std::filesystem::exists(bundled, ec)) {
-		error = "camera \"auto\": no live camera backend, and the bundled replay " + bundled +
-			" does not exist (build the target gazed_bundled_replay)";
-		return false;
-	}
-	resolved = "replay:" + bundled;
-	return true;
+	if (spec != "auto")
+		return { spec };
+	// Live cameras first (where this build has a backend for them), then the
+	// bundled replay.
+	std::vector<std::string> candidates;
+	for (const std::string &device : camera_devices())
+		candidates.push_back("v4l2:" + device);
+	candidates.push_back("replay:" + std::string(GAZED_BUNDLED_REPLAY));
+	return candidates;
 }
 
 int run_daemon(const Config &initial_config, RunSummary &summary)
@@ -132,12 +128,6 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	g_reload = false;
 
 	std::string error;
-	std::string camera_spec;
-	if (!resolve_camera_spec(config.camera, camera_spec, error)) {
-		GAZED_LOG_ERROR("%s", error.c_str());
-		return kExitInput;
-	}
-	summary.camera = camera_spec;
 
 	algo::ShapePredictorModel model;
 	const std::int64_t load_start = monotonic_ns();
@@ -148,15 +138,27 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	GAZED_LOG_INFO("landmark model %s loaded in %.2f s", config.landmark_model.c_str(),
 		       double(monotonic_ns() - load_start) * 1e-9);
 
-	std::unique_ptr<hal::Camera> camera = hal::create_camera(camera_spec, error);
-	if (!camera) {
-		GAZED_LOG_ERROR("%s", error.c_str());
-		return kExitInput;
+	std::unique_ptr<hal::Camera> camera;
+	std::string camera_spec;
+	const std::vector<std::string> candidates = camera_candidates(config.camera);
+	for (std::size_t i = 0; i < candidates.size() && !camera; ++i) {
+		const bool last = i + 1 == candidates.size();
+		camera = hal::create_camera(candidates[i], error);
+		if (camera && (!camera->configure(config.camera_config) || !camera->start())) {
+			error = "camera " + candidates[i] + ": " + camera->last_error();
+			camera.reset();
+		}
+		if (!camera) {
+			if (last) {
+				GAZED_LOG_ERROR("%s", error.c_str());
+				return kExitInput;
+			}
+			GAZED_LOG_WARN("%s; trying %s", error.c_str(), candidates[i + 1].c_str());
+		} else {
+			camera_spec = candidates[i];
+		}
 	}
-	if (!camera->configure(config.camera_config) || !camera->start()) {
-		GAZED_LOG_ERROR("camera %s: %s", camera_spec.c_str(), camera->last_error().c_str());
-		return kExitInput;
-	}
+	summary.camera = camera_spec;
 	GAZED_LOG_INFO("camera %s: %dx%d at %.2f fps", camera->describe().c_str(), camera->width(),
 		       camera->height(), camera->frame_rate());
 

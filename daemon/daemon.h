@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "daemon/config.h"
 
@@ -38,9 +39,10 @@ struct RunSummary {
 void request_stop();
 void request_reload();
 
-// Resolves "auto" to a camera spec: a camera backend if this build has one
-// and /dev/video* exists, else the bundled replay. Sets error if neither.
-bool resolve_camera_spec(const std::string &spec, std::string &resolved, std::string &error);
+// The camera specs to try in order: the spec itself, or for "auto" every
+// /dev/video* device (v4l2:, where this build has it) and then the bundled
+// replay.
+std::vector<std::string> camera_candidates(const std::string &spec);
 
 int run_daemon(const Config &config, RunSummary &summary);
 

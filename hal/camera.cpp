@@ -5,13 +5,20 @@
 #include <array>
 
 #include "hal/replay/replay_camera.h"
+#if GAZED_WITH_V4L2
+#include "hal/v4l2/v4l2_camera.h"
+#endif
 
 namespace gazed::hal {
 
 namespace {
 
 // The backends this build has, in the order they are listed in errors.
+#if GAZED_WITH_V4L2
+constexpr std::array<std::string_view, 2> kBackends = { "replay", "v4l2" };
+#else
 constexpr std::array<std::string_view, 1> kBackends = { "replay" };
+#endif
 
 std::string backend_list()
 {
@@ -64,6 +71,14 @@ std::unique_ptr<Camera> create_camera(std::string_view spec, std::string &error)
 		}
 		return std::make_unique<ReplayCamera>(std::string(argument));
 	}
+#if GAZED_WITH_V4L2
+	if (backend == "v4l2") {
+		V4l2Options options;
+		if (!parse_v4l2_argument(argument, options, error))
+			return nullptr;
+		return std::make_unique<V4l2Camera>(std::move(options));
+	}
+#endif
 
 	error = "camera spec '" + std::string(spec) + "': backend '" + std::string(backend) +
 		"' is unknown or not built; this build has " + backend_list();

@@ -1,7 +1,8 @@
 // gazed-bench --input PATH [--frames N] [--repeat R]
 //
 // Decodes the input into memory first, then runs the tracker over it with
-// per-stage timing and every heap allocation counted, and dlib's own
+// per-stage timing and every heap allocation of the loop's thread counted
+// (tracked frames are the steady state), and dlib's own
 // shape_predictor on the same frames and boxes in the same process, so the
 // ratio compares like with like. Last line:
 //   bench: N frames, landmarks X ms/frame, dlib Y ms/frame, ratio R,
@@ -15,8 +16,7 @@
 
 #include <dlib/image_processing.h>
 
-#include "algo/dlib_face_detector.h"
-#include "algo/tracker.h"
+#include "daemon/frame_processor.h"
 #include "daemon/frame_store.h"
 #include "daemon/landmark_model.h"
 #include "daemon/results_json.h"
@@ -96,15 +96,16 @@ int main(int argc, char **argv)
 	dlib::shape_predictor dlib_predictor;
 	dlib::deserialize(GAZED_DLIB_LANDMARK_MODEL) >> dlib_predictor;
 
-	algo::DlibFaceDetector detector(1);
-	algo::Tracker tracker;
-	Clock clock;
-	tracker.set_clock(&clock);
-	if (!tracker.configure(algo::TrackerConfig{}, model, detector, frames[0].width,
-			       frames[0].height, error)) {
+	// The tracker as the daemon runs it (with its face verifier thread).
+	daemon::FrameProcessor processor;
+	if (!processor.configure(daemon::FrameProcessorConfig{}, model, frames[0].width,
+				 frames[0].height, error)) {
 		std::fprintf(stderr, "gazed-bench: %s\n", error.c_str());
 		return 3;
 	}
+	algo::Tracker &tracker = processor.tracker();
+	Clock clock;
+	tracker.set_clock(&clock);
 
 	struct Sums {
 		double detect = 0, landmarks = 0, head = 0, format = 0, total = 0;
@@ -116,10 +117,13 @@ int main(int argc, char **argv)
 
 	for (int r = 0; r < repeat; ++r) {
 		tracker.reset();
-		for (std::size_t i = 0; i < frames.size(); ++i) {
+		for (std::size_t k = 0; k < frames.size(); ++k) {
+			// Frame numbers keep increasing across repeats, as in a loop.
+			const std::size_t i = k;
+			const std::uint64_t number = std::uint64_t(r) * frames.size() + k;
 			test::AllocationScope scope;
 			const std::int64_t t0 = now_ns();
-			tracker.process(frames[i].view(), i, frames[i].t_ns, frames[i].sequence, result);
+			processor.process(frames[i].view(), number, frames[i].t_ns, frames[i].sequence, result);
 			const std::int64_t t1 = now_ns();
 			daemon::format_result_line(result, line, sizeof(line));
 			const std::int64_t t2 = now_ns();
@@ -173,8 +177,11 @@ int main(int argc, char **argv)
 	const double n = double(processed);
 	std::printf("input: %s, %zu frames x %d, %dx%d\n", input.c_str(), frames.size(), repeat,
 		    frames[0].width, frames[0].height);
-	std::printf("stage detect: %.3f ms/frame (runs only while no face is tracked; %llu acquisitions)\n",
-		    sums.detect / n * 1e-6, (unsigned long long)tracker.acquisitions());
+	std::printf("stage detect: %.3f ms/frame (in the loop only while no face is tracked; %llu "
+		    "acquisitions; verification runs on its own thread: %llu confirmed, %llu rejected)\n",
+		    sums.detect / n * 1e-6, (unsigned long long)tracker.acquisitions(),
+		    (unsigned long long)tracker.verifications_confirmed(),
+		    (unsigned long long)tracker.verifications_rejected());
 	std::printf("stage landmarks: %.3f ms/frame\n", sums.landmarks / n * 1e-6);
 	std::printf("stage head pose: %.3f ms/frame\n", sums.head / n * 1e-6);
 	std::printf("stage result json: %.3f ms/frame\n", sums.format / n * 1e-6);

@@ -1050,8 +1050,9 @@ TEST(ReplayCamera, PoolBuffersAreHeldUntilReleased)
 TEST(CreateCamera, BadSpecsGiveClearErrors)
 {
 	std::string error;
-	EXPECT_FALSE(create_camera("v4l2:/dev/video0", error));
-	EXPECT_NE(error.find("v4l2:/dev/video0"), std::string::npos) << error;
+	// A backend this build does not have.
+	EXPECT_FALSE(create_camera("nosuch:/dev/video0", error));
+	EXPECT_NE(error.find("nosuch:/dev/video0"), std::string::npos) << error;
 	EXPECT_NE(error.find("replay:"), std::string::npos) << error;
 
 	EXPECT_FALSE(create_camera("/tmp/clip.mp4", error));

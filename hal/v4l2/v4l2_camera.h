@@ -1,0 +1,154 @@
+// The V4L2 backend: a real camera through the kernel's Video4Linux2 API
+// (single-planar video capture, mmap streaming).
+//
+// Spec: "v4l2:DEVICE[?format=FOURCC]". DEVICE is a node path (/dev/video0),
+// a /dev/v4l/by-id/... or /dev/v4l/by-path/... symlink (resolved to its node
+// in configure()), or a bare name without '/', looked up in /dev/v4l/by-id/.
+// format= picks one of the accepted pixel formats by its V4L2 fourcc (GREY,
+// YUYV, NV12); without it the first accepted format in the driver's own
+// enumeration order is taken.
+//
+// Pixel formats: GREY, YUYV and NV12 are accepted. Frames are always
+// delivered as Gray8, because that is what the tracker consumes: the luma
+// plane is copied out of the driver's buffer into the HAL's own pool buffer
+// (allocated in configure(), stride = width) and the driver's buffer is
+// queued again at once, so a consumer holding frames never starves the
+// driver. MJPEG (and every other format) is NOT supported yet: such a
+// device, or format=MJPG, fails configure() with an error that says so.
+// Multi-planar (VIDEO_CAPTURE_MPLANE) devices are not supported yet either.
+//
+// Size and rate come from CameraConfig: width/height 0 keep the driver's
+// current size (both or neither must be set), fps 0 keeps the driver's rate.
+// A size or rate the driver adjusts (it offers a different one) is an error
+// naming both, not a silent change.
+//
+// Timestamps: the driver's when it marks them CLOCK_MONOTONIC
+// (V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC), else CLOCK_MONOTONIC at dequeue.
+// sequence is the driver's (extended to 64 bits), dropped the frames missing
+// between delivered sequence numbers since start(). A buffer the driver flags
+// V4L2_BUF_FLAG_ERROR, or one too short, is CaptureStatus::Skipped.
+//
+// Unplug: ENODEV/EIO from poll()/VIDIOC_DQBUF give CaptureStatus::Error with
+// last_error() naming the device. reopen() closes the device and configures
+// it again with the same config (and streams again if start() was called
+// and stop() was not, also after earlier failed reopen() calls); the retry
+// policy belongs to the caller. Hold no frame across reopen().
+//
+// acquire() is for one thread; release() may come from another. The success
+// path of acquire() does not allocate and throws nothing.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hal/camera.h"
+
+namespace gazed::hal {
+
+// What "v4l2:ARGUMENT" asks for.
+struct V4l2Options {
+	std::string device;          // as written in the spec
+	std::uint32_t fourcc = 0;    // 0: the driver's first accepted format
+};
+
+// Parses the ARGUMENT of "v4l2:ARGUMENT". Returns false with error set (naming
+// the spec) for an empty device, an unknown option or an unsupported format.
+bool parse_v4l2_argument(std::string_view argument, V4l2Options &options, std::string &error);
+
+class V4l2Camera : public Camera {
+public:
+	explicit V4l2Camera(V4l2Options options);
+	~V4l2Camera() override;
+
+	V4l2Camera(const V4l2Camera &) = delete;
+	V4l2Camera &operator=(const V4l2Camera &) = delete;
+
+	bool configure(const CameraConfig &config) override;
+	bool start() override;
+	void stop() override;
+
+	CaptureStatus acquire(FrameView &out, int timeout_ms) override;
+	void release(const FrameView &frame) override;
+
+	double frame_rate() const override { return fps_; }
+	int width() const override { return width_; }
+	int height() const override { return height_; }
+
+	std::uint64_t skipped_frames() const override { return skipped_; }
+	const std::string &last_error() const override { return last_error_; }
+	std::string describe() const override;
+
+	// Closes the device and configures it again with the last config (after
+	// an unplug, say); streams again if it was streaming. False with
+	// last_error() set while the device is still missing.
+	bool reopen();
+
+	// After configure(): the node opened (by-id names resolved), the driver's
+	// name, the driver's pixel format (fourcc) and its bytes per row.
+	const std::string &device_node() const { return node_; }
+	const std::string &driver_name() const { return driver_; }
+	std::uint32_t source_fourcc() const { return fourcc_; }
+	int source_stride() const { return source_stride_; }
+	// Dropped frames so far (sequence gaps) since start().
+	std::uint64_t dropped_frames() const { return dropped_; }
+
+private:
+	struct MappedBuffer {
+		void *start = nullptr;
+		std::size_t length = 0;
+	};
+
+	bool fail(std::string message);
+	std::string device_label(bool with_driver) const;
+	bool open_device();
+	bool negotiate_format();
+	bool negotiate_rate();
+	bool map_buffers();
+	void close_device();
+	bool queue_buffer(unsigned index);
+	int find_free_buffer();
+	CaptureStatus device_error(const char *what, int error_number);
+	void convert_into(const std::uint8_t *source, std::uint8_t *target) const;
+
+	V4l2Options options_;
+	CameraConfig config_;
+	bool configured_ = false;
+	bool streaming_ = false;
+	bool resume_streaming_ = false;  // start()ed and not stop()ped: reopen() streams
+
+	int fd_ = -1;
+	std::string node_;
+	std::string driver_;
+	std::string card_;
+	std::uint32_t fourcc_ = 0;
+	int width_ = 0;
+	int height_ = 0;
+	int source_stride_ = 0;
+	std::size_t source_min_bytes_ = 0;  // bytes a full frame needs
+	double fps_ = 0.0;
+
+	std::vector<MappedBuffer> mapped_;
+
+	// Pool: buffer_count Gray8 frames of width_ * height_ bytes.
+	std::vector<std::uint8_t> pool_;
+	std::size_t frame_bytes_ = 0;
+	std::unique_ptr<std::atomic<bool>[]> in_use_;
+	int buffer_count_ = 0;
+	int next_buffer_ = 0;
+
+	// Sequence bookkeeping: the driver's 32-bit numbers, extended.
+	bool have_sequence_ = false;
+	std::uint32_t last_sequence32_ = 0;
+	std::uint64_t sequence_ = 0;
+	std::uint64_t dropped_ = 0;
+	std::uint64_t skipped_ = 0;
+
+	std::string error_label_;  // "v4l2 DEVICE (NODE)", for the per-frame errors
+	std::string last_error_;
+};
+
+} // namespace gazed::hal
