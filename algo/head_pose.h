@@ -17,8 +17,13 @@
 //             smoothness against the previous frame, tracking only.
 //   w4 = 1    * |log(R R_prev^T)|^2 in deg^2: rotation smoothness.
 //   w5 = 0.1  * |t - t_prev|^2 in mm^2: translation smoothness.
-//   w_focal = 1e-5 * (f - f0)^2, px^2: a weak focal prior of ours (not one
-//             of the paper's weights), identity estimation only.
+//   w_focal = 0.01 * (f - f0)^2, px^2: a focal prior of ours (not one of
+//             the paper's weights) towards f0 = the configured focal or the
+//             image width (a 53 degree horizontal field of view, typical of
+//             webcams), identity estimation only. Without it (at 1e-5) the
+//             focal length wandered on real video: 283 px on the bundled
+//             replay (a flat photo, where 640 is right) and 1393 px on the
+//             Hamilton clip; at 0.01 they are 616 and 674 px.
 // Measured (1 px noise, 640x480, 1000 frames): reading the weights as an
 // identity prior of 100 (the first reading tried) shrinks the identity
 // towards the mean and the focal length absorbs it: median translation error
@@ -88,7 +93,7 @@ struct HeadPoseConfig {
 	double w_expression_smooth = 10.0; // w3
 	double w_rotation_smooth = 1.0; // w4, per deg^2
 	double w_translation_smooth = 0.1; // w5, per mm^2
-	double w_focal = 1e-5;          // ours, per px^2
+	double w_focal = 0.01;          // ours, per px^2
 	int max_iterations = 15;        // LM iterations per frame
 	int calibration_iterations = 30; // LM iterations of the identity solve
 	double max_rms_px = 12.0;       // a worse fit reports valid = false

@@ -1,6 +1,7 @@
 // The real gazed binary on real files: the result schema, determinism,
 // recording round trips, signals, and every kind of bad input.
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
@@ -55,7 +56,7 @@ TEST_F(DaemonCli, BundledReplayGivesTheDocumentedSchema)
 	ASSERT_EQ(r.exit_code, 0) << r.err;
 	const auto lines = parse_lines(r.out);
 	ASSERT_EQ(lines.size(), 40u);
-	int with_face = 0, with_head = 0;
+	int with_face = 0, with_head = 0, calibrated = 0;
 	for (std::size_t i = 0; i < lines.size(); ++i) {
 		const auto &j = lines[i];
 		EXPECT_EQ(j["frame"], i);
@@ -80,11 +81,22 @@ TEST_F(DaemonCli, BundledReplayGivesTheDocumentedSchema)
 			// The face is in front of the camera at a plausible distance.
 			EXPECT_GT(j["head"]["t_mm"][2].get<double>(), 150.0);
 			EXPECT_LT(j["head"]["t_mm"][2].get<double>(), 3000.0);
+			if (j["head"]["calibrated"]) {
+				++calibrated;
+				// A flat photo facing the camera: the estimated focal
+				// length must stay near a webcam's and the face near
+				// frontal (the photo is moved by at most 8 degrees of
+				// roll, no yaw or pitch).
+				EXPECT_NEAR(j["head"]["focal_px"].get<double>(), 640.0, 0.3 * 640.0);
+				EXPECT_LT(std::abs(j["head"]["yaw_deg"].get<double>()), 12.0);
+				EXPECT_LT(std::abs(j["head"]["pitch_deg"].get<double>()), 12.0);
+			}
 		}
 	}
 	// The bundled replay shows one face in every frame.
 	EXPECT_EQ(with_face, 40);
 	EXPECT_EQ(with_head, 40);
+	EXPECT_GE(calibrated, 15) << "identity and focal are fixed after 20 frames";
 	EXPECT_NE(r.err.find("summary:"), std::string::npos) << r.err;
 }
 

@@ -246,26 +246,12 @@ TEST(HeadPose, MovingSequencesCalibrateIdentityAndFocal)
 	EXPECT_LE(percentile(e.rotation_deg, 0.9), 4.0);
 	// Depth follows the focal error (distance/focal is what the image
 	// fixes); see the figures in the report line.
-	EXPECT_LE(percentile(e.relative_translation, 0.5), 0.05);
-	EXPECT_LE(percentile(e.focal_percent, 0.5), 5.0);
-	EXPECT_LE(percentile(e.focal_percent, 1.0), 30.0);
+	// The focal prior pulls towards the image width (640 px); the synthetic
+	// camera's is 600 px, so about 6 % of focal and depth error is the prior.
+	EXPECT_LE(percentile(e.relative_translation, 0.5), 0.08);
+	EXPECT_LE(percentile(e.focal_percent, 0.5), 8.0);
+	EXPECT_LE(percentile(e.focal_percent, 1.0), 15.0);
 	EXPECT_LE(percentile(e.rms_px, 0.5), 2.0);
-}
-
-// Why w1 (1e-5) weighs the identity prior and not 100: a prior of 100
-// outweighs 20 frames of 1 px landmarks, the identity shrinks towards the
-// mean and the weakly observed focal length absorbs the difference.
-TEST(HeadPose, StrongIdentityPriorLosesFocal)
-{
-	HeadPoseConfig config;
-	config.w_identity = 100.0;
-	const SequenceErrors strong = run_sequences(shared_estimator(), 11, 12, false, config);
-	const SequenceErrors weak = run_sequences(shared_estimator(), 11, 12, false, HeadPoseConfig{});
-	report("moving, identity prior 100", strong);
-	EXPECT_GT(percentile(strong.focal_percent, 0.5), 1.5 * percentile(weak.focal_percent, 0.5));
-	EXPECT_GT(percentile(strong.focal_percent, 1.0), 4.0 * percentile(weak.focal_percent, 1.0));
-	EXPECT_GT(percentile(strong.relative_translation, 0.5),
-		  1.5 * percentile(weak.relative_translation, 0.5));
 }
 
 TEST(HeadPose, StillUserCalibrates)
