@@ -166,12 +166,7 @@ bool ReplayCamera::configure(const CameraConfig &config)
 	height_ = config.height > 0 ? config.height : source_height_;
 	period_ns_ = std::llround(1e9 / fps_);
 	frame_bytes_ = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
-	buffer_count_ = config.buffer_count;
-	pool_.assign(frame_bytes_ * static_cast<std::size_t>(buffer_count_), 0);
-	in_use_ = std::make_unique<std::atomic<bool>[]>(static_cast<std::size_t>(buffer_count_));
-	for (int i = 0; i < buffer_count_; i++)
-		in_use_[i] = false;
-	next_buffer_ = 0;
+	pool_.allocate(config.buffer_count, frame_bytes_);
 
 	const bool resizing = width_ != source_width_ || height_ != source_height_;
 	if (resizing)
@@ -415,9 +410,7 @@ bool ReplayCamera::start()
 	have_last_ = false;
 	pending_ = false;
 	pacing_anchored_ = false;
-	for (int i = 0; i < buffer_count_; i++)
-		in_use_[i] = false;
-	next_buffer_ = 0;
+	pool_.free_all();
 	last_error_.clear();
 	started_ = true;
 	return true;
@@ -426,21 +419,9 @@ bool ReplayCamera::start()
 void ReplayCamera::stop()
 {
 	if (pending_ && pending_frame_.buffer_index >= 0)
-		in_use_[pending_frame_.buffer_index] = false;
+		pool_.release(pending_frame_.buffer_index);
 	pending_ = false;
 	started_ = false;
-}
-
-int ReplayCamera::find_free_buffer()
-{
-	for (int i = 0; i < buffer_count_; i++) {
-		int index = (next_buffer_ + i) % buffer_count_;
-		if (!in_use_[index].load()) {
-			next_buffer_ = (index + 1) % buffer_count_;
-			return index;
-		}
-	}
-	return -1;
 }
 
 bool ReplayCamera::convert_into(const cv::Mat &decoded, std::uint8_t *target)
@@ -570,7 +551,7 @@ ReplayCamera::ReadResult ReplayCamera::read_recording(std::uint8_t *target)
 
 ReplayCamera::ReadResult ReplayCamera::read_frame(int index)
 {
-	std::uint8_t *target = pool_.data() + frame_bytes_ * static_cast<std::size_t>(index);
+	std::uint8_t *target = pool_.buffer(index);
 	ReadResult result = ReadResult::End;
 	switch (kind_) {
 	case SourceKind::Video:
@@ -631,13 +612,13 @@ CaptureStatus ReplayCamera::acquire(FrameView &out, int timeout_ms)
 			       : entry_ns + static_cast<std::int64_t>(timeout_ms) * 1000000;
 
 	if (!pending_) {
-		int index = find_free_buffer();
+		int index = pool_.find_free();
 		while (index < 0) {
 			// The consumer (maybe another thread) holds every buffer.
 			if (monotonic_ns() >= deadline_ns)
 				return CaptureStatus::Timeout;
 			sleep_until_ns(std::min(deadline_ns, monotonic_ns() + 1000000));
-			index = find_free_buffer();
+			index = pool_.find_free();
 		}
 
 		ReadResult result = read_frame(index);
@@ -662,7 +643,7 @@ CaptureStatus ReplayCamera::acquire(FrameView &out, int timeout_ms)
 		case ReadResult::Failed:
 			return CaptureStatus::Error;
 		}
-		in_use_[index] = true;
+		pool_.mark_in_use(index);
 		pending_ = true;
 	}
 
@@ -689,8 +670,7 @@ CaptureStatus ReplayCamera::acquire(FrameView &out, int timeout_ms)
 
 void ReplayCamera::release(const FrameView &frame)
 {
-	if (frame.buffer_index >= 0 && frame.buffer_index < buffer_count_)
-		in_use_[frame.buffer_index] = false;
+	pool_.release(frame.buffer_index);
 }
 
 std::string ReplayCamera::describe() const

@@ -42,6 +42,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "hal/camera.h"
+#include "hal/frame_pool.h"
 #include "hal/replay/recording.h"
 
 namespace gazed::hal {
@@ -79,7 +80,6 @@ private:
 	bool open_recording(std::string &error);
 	bool open_images(std::string &error);
 	bool rewind_source();
-	int find_free_buffer();
 
 	// Fill pool buffer index with the next source frame.
 	enum class ReadResult { Frame, End, Unreadable, Failed };
@@ -105,11 +105,8 @@ private:
 	std::int64_t source_frame_count_ = -1;
 
 	// Pool: buffer_count frames of width_ * height_ bytes, stride width_.
-	std::vector<std::uint8_t> pool_;
+	FramePool pool_;
 	std::size_t frame_bytes_ = 0;
-	std::unique_ptr<std::atomic<bool>[]> in_use_;
-	int buffer_count_ = 0;
-	int next_buffer_ = 0;
 
 	// Decoding scratch, reused frame to frame.
 	cv::VideoCapture capture_;

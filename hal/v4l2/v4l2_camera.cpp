@@ -201,12 +201,7 @@ bool V4l2Camera::configure(const CameraConfig &config)
 	}
 
 	frame_bytes_ = static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_);
-	buffer_count_ = config.buffer_count;
-	pool_.assign(frame_bytes_ * static_cast<std::size_t>(buffer_count_), 0);
-	in_use_ = std::make_unique<std::atomic<bool>[]>(static_cast<std::size_t>(buffer_count_));
-	for (int i = 0; i < buffer_count_; i++)
-		in_use_[i] = false;
-	next_buffer_ = 0;
+	pool_.allocate(config.buffer_count, frame_bytes_);
 	// The per-frame error paths format into these without allocating.
 	error_label_ = device_label(false);
 	last_error_.reserve(512);
@@ -488,9 +483,7 @@ bool V4l2Camera::start()
 		xioctl(fd_, VIDIOC_STREAMOFF, &type);
 		return fail(label + ": VIDIOC_STREAMON failed: " + std::strerror(error_number));
 	}
-	for (int i = 0; i < buffer_count_; i++)
-		in_use_[i] = false;
-	next_buffer_ = 0;
+	pool_.free_all();
 	have_sequence_ = false;
 	sequence_ = 0;
 	dropped_ = 0;
@@ -522,18 +515,6 @@ bool V4l2Camera::reopen()
 	if (!configured)
 		return false;
 	return resume ? start() : true;
-}
-
-int V4l2Camera::find_free_buffer()
-{
-	for (int i = 0; i < buffer_count_; i++) {
-		const int index = (next_buffer_ + i) % buffer_count_;
-		if (!in_use_[index].load()) {
-			next_buffer_ = (index + 1) % buffer_count_;
-			return index;
-		}
-	}
-	return -1;
 }
 
 CaptureStatus V4l2Camera::device_error(const char *what, int error_number)
@@ -581,7 +562,7 @@ CaptureStatus V4l2Camera::acquire(FrameView &out, int timeout_ms)
 		timeout_ms < 0 ? INT64_MAX
 			       : monotonic_ns() + static_cast<std::int64_t>(timeout_ms) * 1000000;
 
-	int index = find_free_buffer();
+	int index = pool_.find_free();
 	while (index < 0) {
 		// The consumer (maybe another thread) holds every pool buffer; the
 		// driver goes on filling its own, and drops what it cannot store.
@@ -589,7 +570,7 @@ CaptureStatus V4l2Camera::acquire(FrameView &out, int timeout_ms)
 			return CaptureStatus::Timeout;
 		struct timespec pause = { 0, 1000000 };
 		::nanosleep(&pause, nullptr);
-		index = find_free_buffer();
+		index = pool_.find_free();
 	}
 
 	for (;;) {
@@ -664,13 +645,13 @@ CaptureStatus V4l2Camera::acquire(FrameView &out, int timeout_ms)
 			       static_cast<std::int64_t>(buffer.timestamp.tv_usec) * 1000;
 
 		std::uint8_t *target =
-			pool_.data() + frame_bytes_ * static_cast<std::size_t>(index);
+			pool_.buffer(index);
 		convert_into(static_cast<const std::uint8_t *>(mapped_[buffer.index].start),
 			     target);
 		if (!queue_buffer(buffer.index))
 			return device_error("VIDIOC_QBUF", errno);
 
-		in_use_[index] = true;
+		pool_.mark_in_use(index);
 		out.data = target;
 		out.bytes = frame_bytes_;
 		out.format = PixelFormat::Gray8;
@@ -687,8 +668,7 @@ CaptureStatus V4l2Camera::acquire(FrameView &out, int timeout_ms)
 
 void V4l2Camera::release(const FrameView &frame)
 {
-	if (frame.buffer_index >= 0 && frame.buffer_index < buffer_count_)
-		in_use_[frame.buffer_index] = false;
+	pool_.release(frame.buffer_index);
 }
 
 std::string V4l2Camera::describe() const

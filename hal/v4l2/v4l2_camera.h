@@ -46,6 +46,7 @@
 #include <vector>
 
 #include "hal/camera.h"
+#include "hal/frame_pool.h"
 
 namespace gazed::hal {
 
@@ -110,7 +111,6 @@ private:
 	bool map_buffers();
 	void close_device();
 	bool queue_buffer(unsigned index);
-	int find_free_buffer();
 	CaptureStatus device_error(const char *what, int error_number);
 	void convert_into(const std::uint8_t *source, std::uint8_t *target) const;
 
@@ -134,11 +134,8 @@ private:
 	std::vector<MappedBuffer> mapped_;
 
 	// Pool: buffer_count Gray8 frames of width_ * height_ bytes.
-	std::vector<std::uint8_t> pool_;
+	FramePool pool_;
 	std::size_t frame_bytes_ = 0;
-	std::unique_ptr<std::atomic<bool>[]> in_use_;
-	int buffer_count_ = 0;
-	int next_buffer_ = 0;
 
 	// Sequence bookkeeping: the driver's 32-bit numbers, extended.
 	bool have_sequence_ = false;

@@ -1,0 +1,71 @@
+// The HAL's own pool of Gray8 frames that camera backends deliver into:
+// allocated in a backend's configure(), handed out round-robin by acquire()
+// and given back by release(), which may run on another thread.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+namespace gazed::hal {
+
+class FramePool {
+public:
+	// Allocates count buffers of frame_bytes each, all free.
+	void allocate(int count, std::size_t frame_bytes)
+	{
+		count_ = count;
+		frame_bytes_ = frame_bytes;
+		pixels_.assign(frame_bytes * static_cast<std::size_t>(count), 0);
+		in_use_ = std::make_unique<std::atomic<bool>[]>(static_cast<std::size_t>(count));
+		free_all();
+	}
+
+	void free_all()
+	{
+		for (int i = 0; i < count_; i++)
+			in_use_[i] = false;
+		next_ = 0;
+	}
+
+	// The next free buffer after the last one found, or -1 when the
+	// consumer holds them all. It is not taken until mark_in_use().
+	int find_free()
+	{
+		for (int i = 0; i < count_; i++) {
+			const int index = (next_ + i) % count_;
+			if (!in_use_[index].load()) {
+				next_ = (index + 1) % count_;
+				return index;
+			}
+		}
+		return -1;
+	}
+
+	void mark_in_use(int index) { in_use_[index] = true; }
+
+	// Ignores indices that are no buffer of this pool.
+	void release(int index)
+	{
+		if (index >= 0 && index < count_)
+			in_use_[index] = false;
+	}
+
+	std::uint8_t *buffer(int index)
+	{
+		return pixels_.data() + frame_bytes_ * static_cast<std::size_t>(index);
+	}
+	std::size_t frame_bytes() const { return frame_bytes_; }
+	int count() const { return count_; }
+
+private:
+	std::vector<std::uint8_t> pixels_;
+	std::unique_ptr<std::atomic<bool>[]> in_use_;
+	int count_ = 0;
+	int next_ = 0;
+	std::size_t frame_bytes_ = 0;
+};
+
+} // namespace gazed::hal
