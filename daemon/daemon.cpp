@@ -2,14 +2,10 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cerrno>
-#include <chrono>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <vector>
-#include <sys/stat.h>
 #include <time.h>
 
 #include "daemon/annotate.h"
