@@ -1,16 +1,16 @@
 #include "algo/random_forest.h"
 
 #include <algorithm>
+#include <atomic>
 #include <array>
 #include <bit>
 #include <cmath>
-#include <mutex>
 
 namespace gazed::algo {
 
 namespace {
 
-std::uint64_t splitmix64(std::uint64_t& state)
+std::uint64_t splitmix64(std::uint64_t &state)
 {
 	std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
 	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
@@ -24,7 +24,7 @@ class Rng {
 public:
 	explicit Rng(std::uint64_t seed)
 	{
-		for (std::uint64_t& word : state_)
+		for (std::uint64_t &word : state_)
 			word = splitmix64(seed);
 	}
 
@@ -64,14 +64,14 @@ struct Log2Table {
 	}
 };
 
-const Log2Table& log2_table()
+const Log2Table &log2_table()
 {
 	static const Log2Table table;
 	return table;
 }
 
 // x * log2(x) for x >= 0 (0 at 0).
-inline double xlog2x(double x, const Log2Table& table)
+inline double xlog2x(double x, const Log2Table &table)
 {
 	if (x <= 0.0)
 		return 0.0;
@@ -79,7 +79,8 @@ inline double xlog2x(double x, const Log2Table& table)
 	const int exponent = static_cast<int>((bits >> 52) & 0x7ff) - 1023;
 	const std::uint64_t mantissa = bits & ((1ull << 52) - 1);
 	const int index = static_cast<int>(mantissa >> (52 - kLogTableBits));
-	const double fraction = static_cast<double>(mantissa & ((1ull << (52 - kLogTableBits)) - 1)) /
+	const std::uint64_t low_bits = mantissa & ((1ull << (52 - kLogTableBits)) - 1);
+	const double fraction = static_cast<double>(low_bits) /
 				static_cast<double>(1ull << (52 - kLogTableBits));
 	const double log2_mantissa = table.values[index] +
 				     (table.values[index + 1] - table.values[index]) * fraction;
@@ -87,7 +88,7 @@ inline double xlog2x(double x, const Log2Table& table)
 }
 
 // Total weight times entropy (bits) of a node with class weights w0, w1.
-inline double weighted_entropy(double w0, double w1, const Log2Table& table)
+inline double weighted_entropy(double w0, double w1, const Log2Table &table)
 {
 	return xlog2x(w0 + w1, table) - xlog2x(w0, table) - xlog2x(w1, table);
 }
@@ -101,9 +102,15 @@ std::uint32_t leaf_probability(double w0, double w1)
 	return static_cast<std::uint32_t>(std::clamp(q, 0.0, double(kForestProbabilityOne)));
 }
 
+// Nodes with more samples estimate each candidate's value range from this
+// many random samples.
+constexpr std::uint32_t kRangeSamples = 2048;
+// Histogram bytes filled in one pass over a node's samples (L1-sized).
+constexpr std::size_t kHistogramBlockBytes = 16 * 1024;
+
 class TreeBuilder {
 public:
-	TreeBuilder(const ForestTrainingConfig& config, const TrainingSet& set, std::uint64_t seed)
+	TreeBuilder(const ForestTrainingConfig &config, const TrainingSet &set, std::uint64_t seed)
 		: config_(config), set_(set), rng_(seed), table_(log2_table())
 	{
 		const int num_features = set.num_features;
@@ -117,10 +124,14 @@ public:
 		maxs_.resize(candidates_count_);
 		multipliers_.resize(candidates_count_);
 		bin_counts_.resize(candidates_count_);
-		histogram_.resize(static_cast<std::size_t>(candidates_count_) * bins_ * 2);
+		const std::size_t cells = static_cast<std::size_t>(candidates_count_) * bins_ * 2;
+		if (set.weights.empty())
+			counts_.resize(cells);
+		else
+			weights_.resize(cells);
 	}
 
-	void build(std::vector<ForestNode>& nodes)
+	void build(std::vector<ForestNode> &nodes)
 	{
 		const std::uint32_t n = static_cast<std::uint32_t>(set_.num_samples);
 		if (config_.bootstrap_fraction <= 0.0) {
@@ -129,11 +140,13 @@ public:
 				samples_[i] = i;
 		} else {
 			const double drawn = std::floor(config_.bootstrap_fraction * n + 0.5);
-			const std::size_t count = std::max<std::size_t>(1, static_cast<std::size_t>(drawn));
+			const std::size_t count =
+				std::max<std::size_t>(1, static_cast<std::size_t>(drawn));
 			samples_.resize(count);
-			for (std::uint32_t& sample : samples_)
+			for (std::uint32_t &sample : samples_)
 				sample = rng_.below(n);
 		}
+		range_samples_.resize(kRangeSamples);
 		nodes_ = &nodes;
 		build_node(0, static_cast<std::uint32_t>(samples_.size()), 0);
 	}
@@ -158,8 +171,9 @@ private:
 			const std::uint32_t s = samples_[i];
 			(set_.labels[s] ? w1 : w0) += weight(s);
 		}
-		const bool stop = depth >= config_.max_depth ||
-				  end - begin < static_cast<std::uint32_t>(config_.min_samples_split) ||
+		const std::uint32_t min_split =
+			static_cast<std::uint32_t>(config_.min_samples_split);
+		const bool stop = depth >= config_.max_depth || end - begin < min_split ||
 				  w0 <= 0.0 || w1 <= 0.0;
 		std::uint16_t feature = 0;
 		std::int16_t threshold = 0;
@@ -175,7 +189,7 @@ private:
 		}
 		const std::uint32_t left = build_node(begin, middle, depth + 1);
 		const std::uint32_t right = build_node(middle, end, depth + 1);
-		ForestNode& node = (*nodes_)[index];
+		ForestNode &node = (*nodes_)[index];
 		node.left = left;
 		node.right = right;
 		node.feature = feature;
@@ -183,75 +197,64 @@ private:
 		return index;
 	}
 
-	bool find_split(std::uint32_t begin, std::uint32_t end, double w0, double w1,
-			std::uint16_t& best_feature, std::int16_t& best_threshold)
+	// Per candidate: bin b holds values v with clamp(((v - min) * multiplier) >> 32) == b,
+	// the clamp catching values outside a range estimated from a subsample.
+	inline std::size_t bin_of(std::int16_t v, int c) const
 	{
-		const int count = candidates_count_;
-		// Partial Fisher-Yates: count distinct random features.
-		const std::uint32_t pool = static_cast<std::uint32_t>(feature_pool_.size());
-		for (int c = 0; c < count; ++c) {
-			const std::uint32_t pick = c + rng_.below(pool - c);
-			std::swap(feature_pool_[c], feature_pool_[pick]);
-			candidates_[c] = feature_pool_[c];
-		}
-		std::sort(candidates_.begin(), candidates_.end());	// row reads in address order
+		const std::int64_t offset = std::max<std::int64_t>(0, std::int64_t(v) - mins_[c]);
+		const std::uint64_t bin =
+			(static_cast<std::uint64_t>(offset) * multipliers_[c]) >> 32;
+		return static_cast<std::size_t>(std::min<std::uint64_t>(bin, bin_counts_[c] - 1));
+	}
 
-		std::fill(mins_.begin(), mins_.end(), INT16_MAX);
-		std::fill(maxs_.begin(), maxs_.end(), INT16_MIN);
-		const std::uint16_t *candidates = candidates_.data();
-		std::int16_t *mins = mins_.data();
-		std::int16_t *maxs = maxs_.data();
-		for (std::uint32_t i = begin; i < end; ++i) {
-			const std::int16_t *values = row(samples_[i]);
-			for (int c = 0; c < count; ++c) {
-				const std::int16_t v = values[candidates[c]];
-				mins[c] = std::min(mins[c], v);
-				maxs[c] = std::max(maxs[c], v);
-			}
-		}
-		// Bin b of candidate c holds values v with ((v - min) * multiplier) >> 32 == b.
-		const std::uint64_t bins = static_cast<std::uint64_t>(bins_);
-		for (int c = 0; c < count; ++c) {
-			const std::uint64_t values = static_cast<std::uint64_t>(maxs[c] - mins[c]) + 1;
-			if (values <= bins) {
-				bin_counts_[c] = static_cast<int>(values);
-				multipliers_[c] = 1ull << 32;
-			} else {
-				bin_counts_[c] = bins_;
-				multipliers_[c] = (bins << 32) / values;
-			}
-		}
-		std::fill(histogram_.begin(), histogram_.end(), 0.0);
-		const std::uint64_t *multipliers = multipliers_.data();
-		double *histogram = histogram_.data();
+	// Samples outer, candidates inner (rows are read in address order, the
+	// candidates being sorted), in blocks of candidates whose histograms fit
+	// the L1 cache.
+	template <typename Count>
+	void fill_histogram(std::uint32_t begin, std::uint32_t end, std::vector<Count> &histogram)
+	{
+		std::fill(histogram.begin(), histogram.end(), Count(0));
 		const std::size_t stride = static_cast<std::size_t>(bins_) * 2;
-		for (std::uint32_t i = begin; i < end; ++i) {
-			const std::uint32_t s = samples_[i];
-			const std::int16_t *values = row(s);
-			const int label = set_.labels[s] ? 1 : 0;
-			const double w = weight(s);
-			double *h = histogram + label;
-			for (int c = 0; c < count; ++c) {
-				const std::uint64_t offset =
-					static_cast<std::uint64_t>(values[candidates[c]] - mins[c]);
-				const std::size_t bin = static_cast<std::size_t>((offset * multipliers[c]) >> 32);
-				h[c * stride + bin * 2] += w;
+		const int block = std::max<int>(1, static_cast<int>(kHistogramBlockBytes /
+								    (stride * sizeof(Count))));
+		const std::uint16_t *candidates = candidates_.data();
+		const std::int16_t *mins = mins_.data();
+		const std::uint64_t *multipliers = multipliers_.data();
+		const int *bin_counts = bin_counts_.data();
+		for (int first = 0; first < candidates_count_; first += block) {
+			const int last = std::min(candidates_count_, first + block);
+			for (std::uint32_t i = begin; i < end; ++i) {
+				const std::uint32_t s = samples_[i];
+				const std::int16_t *values = row(s);
+				Count *h = histogram.data() + (set_.labels[s] ? 1 : 0);
+				const Count w = static_cast<Count>(weight(s));
+				for (int c = first; c < last; ++c) {
+					const std::int64_t offset = std::max<std::int64_t>(
+						0, std::int64_t(values[candidates[c]]) - mins[c]);
+					const std::uint64_t scaled =
+						static_cast<std::uint64_t>(offset) * multipliers[c];
+					const std::uint64_t last =
+						static_cast<std::uint64_t>(bin_counts[c] - 1);
+					const std::uint64_t bin = std::min(scaled >> 32, last);
+					h[c * stride + bin * 2] += w;
+				}
 			}
 		}
+	}
 
-		const double parent_cost = weighted_entropy(w0, w1, table_);
-		// A split must gain more than rounding noise.
-		double best_cost = parent_cost - 1e-9 * (w0 + w1);
-		int best_candidate = -1;
-		int best_bin = 0;
-		for (int c = 0; c < count; ++c) {
-			const double *h = histogram + c * stride;
+	template <typename Count>
+	void best_boundary(const std::vector<Count> &histogram, double w0, double w1,
+			   double &best_cost, int &best_candidate, int &best_bin) const
+	{
+		const std::size_t stride = static_cast<std::size_t>(bins_) * 2;
+		for (int c = 0; c < candidates_count_; ++c) {
+			const Count *h = histogram.data() + c * stride;
 			double left0 = 0.0, left1 = 0.0;
 			for (int b = 0; b + 1 < bin_counts_[c]; ++b) {
-				if (h[b * 2] == 0.0 && h[b * 2 + 1] == 0.0)
+				if (h[b * 2] == 0 && h[b * 2 + 1] == 0)
 					continue;	// same partition as the previous boundary
-				left0 += h[b * 2];
-				left1 += h[b * 2 + 1];
+				left0 += static_cast<double>(h[b * 2]);
+				left1 += static_cast<double>(h[b * 2 + 1]);
 				const double right0 = w0 - left0, right1 = w1 - left1;
 				if (right0 + right1 <= 0.0)
 					break;
@@ -264,19 +267,77 @@ private:
 				}
 			}
 		}
+	}
+
+	bool find_split(std::uint32_t begin, std::uint32_t end, double w0, double w1,
+			std::uint16_t &best_feature, std::int16_t &best_threshold)
+	{
+		const int count = candidates_count_;
+		// Partial Fisher-Yates: count distinct random features.
+		const std::uint32_t pool = static_cast<std::uint32_t>(feature_pool_.size());
+		for (int c = 0; c < count; ++c) {
+			const std::uint32_t pick = c + rng_.below(pool - c);
+			std::swap(feature_pool_[c], feature_pool_[pick]);
+			candidates_[c] = feature_pool_[c];
+		}
+		// Rows are then read in address order.
+		std::sort(candidates_.begin(), candidates_.end());
+
+		// Each candidate's value range: exact in small nodes, from a random
+		// subsample in large ones (outliers then fall into the end bins).
+		const std::uint16_t *candidates = candidates_.data();
+		std::int16_t *mins = mins_.data();
+		std::int16_t *maxs = maxs_.data();
+		const std::uint32_t n = end - begin;
+		const bool subsample = n > kRangeSamples;
+		const std::uint32_t range_count = std::min(n, kRangeSamples);
+		for (std::uint32_t k = 0; k < range_count; ++k)
+			range_samples_[k] = samples_[subsample ? begin + rng_.below(n) : begin + k];
+		std::fill(mins_.begin(), mins_.end(), INT16_MAX);
+		std::fill(maxs_.begin(), maxs_.end(), INT16_MIN);
+		for (std::uint32_t k = 0; k < range_count; ++k) {
+			const std::int16_t *values = row(range_samples_[k]);
+			for (int c = 0; c < count; ++c) {
+				mins[c] = std::min(mins[c], values[candidates[c]]);
+				maxs[c] = std::max(maxs[c], values[candidates[c]]);
+			}
+		}
+		const std::uint64_t bins = static_cast<std::uint64_t>(bins_);
+		for (int c = 0; c < count; ++c) {
+			const std::uint64_t values =
+				static_cast<std::uint64_t>(maxs[c] - mins[c]) + 1;
+			if (values <= bins) {
+				bin_counts_[c] = static_cast<int>(values);
+				multipliers_[c] = 1ull << 32;
+			} else {
+				bin_counts_[c] = bins_;
+				multipliers_[c] = (bins << 32) / values;
+			}
+		}
+
+		const double parent_cost = weighted_entropy(w0, w1, table_);
+		// A split must gain more than rounding noise.
+		double best_cost = parent_cost - 1e-9 * (w0 + w1);
+		int best_candidate = -1;
+		int best_bin = 0;
+		// Integer counts when unweighted: half the histogram, exact sums.
+		if (set_.weights.empty()) {
+			fill_histogram(begin, end, counts_);
+			best_boundary(counts_, w0, w1, best_cost, best_candidate, best_bin);
+		} else {
+			fill_histogram(begin, end, weights_);
+			best_boundary(weights_, w0, w1, best_cost, best_candidate, best_bin);
+		}
 		if (best_candidate < 0)
 			return false;
 
 		// The threshold halfway between the largest value left and the
 		// smallest value right of the chosen bin boundary.
 		const std::uint16_t feature = candidates[best_candidate];
-		const std::int16_t min_value = mins[best_candidate];
-		const std::uint64_t multiplier = multipliers[best_candidate];
 		int left_max = INT16_MIN, right_min = INT16_MAX;
 		for (std::uint32_t i = begin; i < end; ++i) {
 			const std::int16_t v = row(samples_[i])[feature];
-			const std::uint64_t offset = static_cast<std::uint64_t>(v - min_value);
-			if (static_cast<int>((offset * multiplier) >> 32) <= best_bin)
+			if (static_cast<int>(bin_of(v, best_candidate)) <= best_bin)
 				left_max = std::max<int>(left_max, v);
 			else
 				right_min = std::min<int>(right_min, v);
@@ -286,10 +347,10 @@ private:
 		return true;
 	}
 
-	const ForestTrainingConfig& config_;
-	const TrainingSet& set_;
+	const ForestTrainingConfig &config_;
+	const TrainingSet &set_;
 	Rng rng_;
-	const Log2Table& table_;
+	const Log2Table &table_;
 	int candidates_count_ = 0;
 	int bins_ = 0;
 	std::vector<std::uint32_t> samples_;
@@ -299,11 +360,13 @@ private:
 	std::vector<std::int16_t> maxs_;
 	std::vector<std::uint64_t> multipliers_;
 	std::vector<int> bin_counts_;
-	std::vector<double> histogram_;
+	std::vector<std::uint32_t> range_samples_;
+	std::vector<std::uint32_t> counts_;
+	std::vector<double> weights_;
 	std::vector<ForestNode> *nodes_ = nullptr;
 };
 
-bool check_config(const ForestTrainingConfig& config, const TrainingSet& set, std::string& error)
+bool check_config(const ForestTrainingConfig &config, const TrainingSet &set, std::string &error)
 {
 	if (config.num_trees < 1) {
 		error = "num_trees must be at least 1";
@@ -321,8 +384,8 @@ bool check_config(const ForestTrainingConfig& config, const TrainingSet& set, st
 		error = "candidate_features_per_node and thresholds_per_feature must be at least 1";
 		return false;
 	}
-	if (!std::isfinite(config.bootstrap_fraction)) {
-		error = "bootstrap_fraction must be finite";
+	if (!std::isfinite(config.bootstrap_fraction) || config.bootstrap_fraction > 16.0) {
+		error = "bootstrap_fraction must be finite and at most 16";
 		return false;
 	}
 	if (set.num_samples < 1 || set.num_features < 1 || set.num_features > 65536) {
@@ -352,7 +415,7 @@ bool check_config(const ForestTrainingConfig& config, const TrainingSet& set, st
 
 } // namespace
 
-bool ForestModel::validate(std::string& error) const
+bool ForestModel::validate(std::string &error) const
 {
 	if (num_trees < 1 || tree_roots.size() != static_cast<std::size_t>(num_trees)) {
 		error = "num_trees " + std::to_string(num_trees) + " does not match " +
@@ -381,30 +444,36 @@ bool ForestModel::validate(std::string& error) const
 		const std::size_t begin = tree_roots[t];
 		const std::size_t end = t + 1 < num_trees ? tree_roots[t + 1] : nodes.size();
 		if (begin >= end || end > nodes.size()) {
-			error = "tree " + std::to_string(t) + " has an empty or out-of-range node range";
+			error = "tree " + std::to_string(t) +
+				" has an empty or out-of-range node range";
 			return false;
 		}
 		for (std::size_t i = begin; i < end; ++i) {
-			const ForestNode& node = nodes[i];
-			const std::string where = "tree " + std::to_string(t) + " node " + std::to_string(i);
+			const ForestNode &node = nodes[i];
+			const std::string where =
+				"tree " + std::to_string(t) + " node " + std::to_string(i);
 			if (i != begin && parents[i] != 1) {
-				error = where + " has " + std::to_string(parents[i]) + " parents, not 1";
+				error = where + " has " + std::to_string(parents[i]) +
+					" parents, not 1";
 				return false;
 			}
 			if (depth[i] > max_depth) {
-				error = where + " is deeper than max_depth " + std::to_string(max_depth);
+				error = where + " is deeper than max_depth " +
+					std::to_string(max_depth);
 				return false;
 			}
 			if (node.is_leaf()) {
-				if (node.right != 0 || node.probability_q16 > kForestProbabilityOne) {
+				if (node.right != 0 ||
+				    node.probability_q16 > kForestProbabilityOne) {
 					error = where + ": malformed leaf";
 					return false;
 				}
 				continue;
 			}
-			if (node.left <= i || node.right <= i || node.left >= end || node.right >= end ||
-			    node.left == node.right) {
-				error = where + ": child index outside the tree or not after its parent";
+			if (node.left <= i || node.right <= i || node.left >= end ||
+			    node.right >= end || node.left == node.right) {
+				error = where +
+					": child index outside the tree or not after its parent";
 				return false;
 			}
 			if (node.feature >= num_features) {
@@ -413,7 +482,8 @@ bool ForestModel::validate(std::string& error) const
 				return false;
 			}
 			for (const std::uint32_t child : { node.left, node.right }) {
-				parents[child] = static_cast<std::uint8_t>(std::min(parents[child] + 1, 2));
+				parents[child] =
+					static_cast<std::uint8_t>(std::min(parents[child] + 1, 2));
 				depth[child] = depth[i] + 1;
 			}
 		}
@@ -428,7 +498,7 @@ int ForestModel::tree_depth(int t) const
 	std::vector<int> depth(end - begin, 0);
 	int deepest = 0;
 	for (std::size_t i = begin; i < end; ++i) {
-		const ForestNode& node = nodes[i];
+		const ForestNode &node = nodes[i];
 		deepest = std::max(deepest, depth[i - begin]);
 		if (!node.is_leaf()) {
 			depth[node.left - begin] = depth[i - begin] + 1;
@@ -438,28 +508,26 @@ int ForestModel::tree_depth(int t) const
 	return deepest;
 }
 
-std::uint32_t forest_probability_q16(const ForestModel& model, const std::int16_t *features)
+std::uint32_t forest_probability_q16(const ForestModel &model, const std::int16_t *features)
 {
 	return forest_probability(model, [features](int index) { return features[index]; });
 }
 
-bool train_forest(const ForestTrainingConfig& config, const TrainingSet& set, ForestModel& out,
-		  std::string& error, ForestProgressFn progress, ForestParallelFor parallel_for)
+bool train_forest(const ForestTrainingConfig &config, const TrainingSet &set, ForestModel &out,
+		  std::string &error, ForestProgressFn progress, ForestParallelFor parallel_for)
 {
 	if (!check_config(config, set, error))
 		return false;
 	std::vector<std::vector<ForestNode>> trees(config.num_trees);
-	std::mutex progress_mutex;
-	int done = 0;
+	std::atomic<int> done{ 0 };
 	const auto train_tree = [&](int t) {
 		// Each tree's seed depends only on the forest seed and its index.
 		std::uint64_t seed_state = config.seed ^ (0xa0761d6478bd642full * (t + 1));
 		TreeBuilder builder(config, set, splitmix64(seed_state));
 		builder.build(trees[t]);
-		if (progress) {
-			std::lock_guard<std::mutex> lock(progress_mutex);
-			progress(++done, config.num_trees);
-		}
+		const int finished = ++done;
+		if (progress)
+			progress(finished, config.num_trees);
 	};
 	if (parallel_for)
 		parallel_for(config.num_trees, train_tree);
@@ -472,20 +540,34 @@ bool train_forest(const ForestTrainingConfig& config, const TrainingSet& set, Fo
 	model.max_depth = config.max_depth;
 	model.num_features = set.num_features;
 	std::size_t total = 0;
-	for (const std::vector<ForestNode>& tree : trees)
+	for (const std::vector<ForestNode> &tree : trees)
 		total += tree.size();
 	if (total > UINT32_MAX) {
 		error = "forest too large: " + std::to_string(total) + " nodes";
 		return false;
 	}
+	// Each tree in breadth-first order: the top levels, which every sample
+	// visits, share cache lines (pre-order scatters the right subtrees).
 	model.nodes.reserve(total);
-	for (const std::vector<ForestNode>& tree : trees) {
+	std::vector<std::uint32_t> order, position;
+	for (const std::vector<ForestNode> &tree : trees) {
 		const std::uint32_t offset = static_cast<std::uint32_t>(model.nodes.size());
 		model.tree_roots.push_back(offset);
-		for (ForestNode node : tree) {
+		order.assign(1, 0);
+		position.assign(tree.size(), 0);
+		for (std::size_t k = 0; k < order.size(); ++k) {
+			position[order[k]] = static_cast<std::uint32_t>(k);
+			const ForestNode &node = tree[order[k]];
 			if (!node.is_leaf()) {
-				node.left += offset;
-				node.right += offset;
+				order.push_back(node.left);
+				order.push_back(node.right);
+			}
+		}
+		for (const std::uint32_t old_index : order) {
+			ForestNode node = tree[old_index];
+			if (!node.is_leaf()) {
+				node.left = offset + position[node.left];
+				node.right = offset + position[node.right];
 			}
 			model.nodes.push_back(node);
 		}

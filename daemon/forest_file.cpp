@@ -79,7 +79,8 @@ public:
 			return {};
 		if (size > kForestMaxStringBytes) {
 			failed_ = std::string(what) + " at offset " + std::to_string(offset_ - 4) +
-				  " is " + std::to_string(size) + " bytes, more than the format allows";
+				  " is " + std::to_string(size) +
+				  " bytes, more than the format allows";
 			return {};
 		}
 		if (!need(size, what))
@@ -126,7 +127,8 @@ bool save_forest(const std::string &path, const algo::ForestModel &model, const 
 		if (key.empty() || key.size() > kForestMaxStringBytes ||
 		    value.size() > kForestMaxStringBytes) {
 			error = where + "parameter '" + key + "': key must be 1.." +
-				std::to_string(kForestMaxStringBytes) + " bytes, value at most that";
+				std::to_string(kForestMaxStringBytes) +
+				" bytes, value at most that";
 			return false;
 		}
 	}
@@ -189,8 +191,11 @@ bool load_forest(const std::string &path, algo::ForestModel &out, const std::str
 	const std::string where = path + ": ";
 	std::ifstream file(path, std::ios::binary);
 	if (!file) {
-		error = where + (errno == ENOENT ? std::string("no such file")
-						 : "cannot be read: " + std::string(std::strerror(errno)));
+		const int error_number = errno;
+		error = where;
+		error += error_number == ENOENT ? std::string("no such file")
+						: std::string("cannot be read: ") +
+							  std::strerror(error_number);
 		return false;
 	}
 	const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(file)),
@@ -219,9 +224,10 @@ bool load_forest(const std::string &path, algo::ForestModel &out, const std::str
 	}
 	const std::uint64_t declared_size = r.u64("file size");
 	if (declared_size != bytes.size()) {
-		error = where + (declared_size > bytes.size() ? "truncated: " : "trailing bytes: ") +
-			"the header says " + std::to_string(declared_size) + " bytes, the file has " +
-			std::to_string(bytes.size());
+		error = where;
+		error += declared_size > bytes.size() ? "truncated: " : "trailing bytes: ";
+		error += "the header says " + std::to_string(declared_size) +
+			 " bytes, the file has " + std::to_string(bytes.size());
 		return false;
 	}
 	const std::size_t body = bytes.size() - kCrcBytes;
@@ -241,7 +247,9 @@ bool load_forest(const std::string &path, algo::ForestModel &out, const std::str
 	for (std::uint32_t i = 0; i < param_count && r.failed().empty(); ++i) {
 		std::string key = r.string("parameter key");
 		std::string value = r.string("parameter value");
-		if (r.failed().empty() && !params.emplace(std::move(key), std::move(value)).second) {
+		if (!r.failed().empty())
+			break;
+		if (!params.emplace(std::move(key), std::move(value)).second) {
 			error = where + "parameter " + std::to_string(i) + " repeats a key";
 			return false;
 		}
@@ -256,12 +264,13 @@ bool load_forest(const std::string &path, algo::ForestModel &out, const std::str
 		return false;
 	}
 	if (kind != expected_kind) {
-		error = where + "model kind is \"" + kind + "\", expected \"" + expected_kind + "\"";
+		error = where + "model kind is \"" + kind + "\", expected \"" + expected_kind +
+			"\"";
 		return false;
 	}
 	// The counts must fill exactly what is left before the checksum.
 	const std::uint64_t expected_rest = static_cast<std::uint64_t>(model.num_trees) * 4 +
-					    static_cast<std::uint64_t>(node_count) * kNodeBytes + kCrcBytes;
+					    std::uint64_t(node_count) * kNodeBytes + kCrcBytes;
 	if (model.num_trees < 0 || expected_rest != r.left()) {
 		error = where + "counts (" + std::to_string(model.num_trees) + " trees, " +
 			std::to_string(node_count) + " nodes) do not match the " +
