@@ -93,10 +93,30 @@ void reload_config(Config &active, FrameProcessor &processor, ServiceNotifier &n
 	notifier.reload_done();
 }
 
-class MonotonicClock final : public algo::StageClock {
-public:
-	std::int64_t now_ns() override { return monotonic_ns(); }
-};
+// A live camera that failed (unplugged, driver unbound): try to reopen it
+// with backoff until it is back or a stop is asked for. While it is away no
+// frame flows, so the systemd watchdog is not fed: a supervisor that wants
+// the service restarted after WatchdogSec gets that. Returns false on stop.
+bool wait_for_camera(hal::Camera &camera, const std::string &spec)
+{
+	const std::int64_t start = monotonic_ns();
+	std::int64_t backoff_ms = 250;
+	while (!g_stop.load()) {
+		timespec pause = { static_cast<time_t>(backoff_ms / 1000),
+				   static_cast<long>(backoff_ms % 1000) * 1000000 };
+		nanosleep(&pause, nullptr);
+		if (g_stop.load())
+			break;
+		if (camera.reopen()) {
+			GAZED_LOG_INFO("camera %s is back after %.1f s", spec.c_str(),
+				       double(monotonic_ns() - start) * 1e-9);
+			return true;
+		}
+		GAZED_LOG_DEBUG("camera %s not back: %s", spec.c_str(), camera.last_error().c_str());
+		backoff_ms = std::min<std::int64_t>(backoff_ms * 2, 8000);
+	}
+	return false;
+}
 
 } // namespace
 
@@ -217,8 +237,14 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		if (status == hal::CaptureStatus::Error) {
 			GAZED_LOG_ERROR("camera %s failed: %s", camera_spec.c_str(),
 					camera->last_error().c_str());
-			exit_code = kExitRuntime;
-			break;
+			if (!camera->live() || !wait_for_camera(*camera, camera_spec)) {
+				exit_code = camera->live() ? kExitOk : kExitRuntime;
+				break;
+			}
+			// A different scene may come back: start from acquisition.
+			processor->tracker().reset();
+			++summary.camera_reopens;
+			continue;
 		}
 		if (frame.format != hal::PixelFormat::Gray8) {
 			GAZED_LOG_ERROR("camera %s delivered %s; the tracker needs Gray8",

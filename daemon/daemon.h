@@ -13,7 +13,7 @@ namespace gazed::daemon {
 // Process exit codes (documented in README and gazed --help).
 enum ExitCode : int {
 	kExitOk = 0,          // source ended, frame limit reached, or SIGTERM/SIGINT
-	kExitRuntime = 1,     // the camera failed mid-stream and could not go on
+	kExitRuntime = 1,     // a file source failed mid-stream (a live camera is reopened)
 	kExitUsage = 2,       // bad command line
 	kExitConfig = 3,      // bad config file or value
 	kExitModel = 4,       // landmark model missing, truncated or invalid
@@ -29,6 +29,7 @@ struct RunSummary {
 	std::uint64_t skipped_frames = 0;
 	std::uint64_t dropped_frames = 0;
 	std::uint64_t result_write_errors = 0;
+	std::uint64_t camera_reopens = 0;     // a live camera came back after failing
 	double mean_process_ms = 0.0;
 	double max_process_ms = 0.0;
 	double wall_seconds = 0.0;

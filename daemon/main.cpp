@@ -31,7 +31,8 @@ void usage(std::FILE *out)
 		"  --loop              replay again from the start at the end\n"
 		"  --log-level LEVEL   error | warning | info | debug\n"
 		"  --version, --help\n"
-		"exit codes: 0 done, 1 camera failed, 2 usage, 3 config, 4 model, 5 input, 6 output\n");
+		"exit codes: 0 done, 1 a file source failed mid-stream, 2 usage, 3 config, 4 model,\n"
+		"  5 input, 6 output; a live camera that fails is reopened until it is back\n");
 }
 
 void on_stop(int) { request_stop(); }
@@ -138,13 +139,14 @@ int main(int argc, char **argv)
 	const int code = run_daemon(config, summary);
 	if (summary.frames > 0 || code == kExitOk) {
 		GAZED_LOG_INFO("summary: camera %s, %llu frames, face in %llu, %llu acquisitions, "
-			       "%llu losses, %llu skipped, %llu dropped, tracker %.2f ms/frame mean "
+			       "%llu losses, %llu skipped, %llu dropped, %llu camera reopens, tracker %.2f ms/frame mean "
 			       "(max %.2f), %.1f s wall",
 			       summary.camera.c_str(), (unsigned long long)summary.frames,
 			       (unsigned long long)summary.frames_with_face,
 			       (unsigned long long)summary.acquisitions, (unsigned long long)summary.losses,
 			       (unsigned long long)summary.skipped_frames,
-			       (unsigned long long)summary.dropped_frames, summary.mean_process_ms,
+			       (unsigned long long)summary.dropped_frames,
+			       (unsigned long long)summary.camera_reopens, summary.mean_process_ms,
 			       summary.max_process_ms, summary.wall_seconds);
 	}
 	return code;

@@ -49,6 +49,13 @@ public:
 	virtual int width() const = 0;
 	virtual int height() const = 0;
 
+	// A live device (a camera that can be unplugged and come back).
+	virtual bool live() const { return false; }
+	// After acquire() returned Error: close the device and open and start it
+	// again with the same config. False while it is not back (and always for
+	// files, which do not come back).
+	virtual bool reopen() { return false; }
+
 	virtual std::uint64_t skipped_frames() const = 0;
 	virtual const std::string &last_error() const = 0;
 	virtual std::string describe() const = 0;

@@ -10,7 +10,8 @@ if(GAZED_WITH_V4L2)
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kernel-lab/run-kernel-lab.sh
             --build-dir ${PROJECT_BINARY_DIR}
             $<TARGET_FILE:gazed-v4l2-check>
-            "${CMAKE_CURRENT_SOURCE_DIR}/kernel-lab/gazed_daemon_v4l2_check.sh $<TARGET_FILE:gazed>")
+            "${CMAKE_CURRENT_SOURCE_DIR}/kernel-lab/gazed_daemon_v4l2_check.sh $<TARGET_FILE:gazed>"
+            "${CMAKE_CURRENT_SOURCE_DIR}/kernel-lab/gazed_daemon_unplug_check.sh $<TARGET_FILE:gazed>")
   set_tests_properties(kernel_lab_v4l2_vivid PROPERTIES
     LABELS kernel-lab
     SKIP_RETURN_CODE ${GAZED_SKIP_CODE}

@@ -86,7 +86,8 @@ public:
 	// Closes the device and configures it again with the last config (after
 	// an unplug, say); streams again if it was streaming. False with
 	// last_error() set while the device is still missing.
-	bool reopen();
+	bool live() const override { return true; }
+	bool reopen() override;
 
 	// After configure(): the node opened (by-id names resolved), the driver's
 	// name, the driver's pixel format (fourcc) and its bytes per row.
