@@ -1,4 +1,5 @@
 #include "algo/random_forest.h"
+#include "algo/splitmix.h"
 
 #include <algorithm>
 #include <atomic>
@@ -10,12 +11,13 @@ namespace gazed::algo {
 
 namespace {
 
+// Advances state and returns the next splitmix64 output.
 std::uint64_t splitmix64(std::uint64_t &state)
 {
-	std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-	z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-	z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-	return z ^ (z >> 31);
+	SplitMix64 generator{ state };
+	const std::uint64_t value = generator.next();
+	state = generator.state;
+	return value;
 }
 
 // xoshiro256**: our own generator, so a model does not change with the

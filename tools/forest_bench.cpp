@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "algo/random_forest.h"
+#include "algo/splitmix.h"
 
 namespace {
 
@@ -34,17 +35,7 @@ struct Options {
 	std::uint64_t seed = 1;
 };
 
-struct SplitMix {
-	std::uint64_t state;
-	std::uint64_t next()
-	{
-		std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-		z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-		z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-		return z ^ (z >> 31);
-	}
-	int in(int lo, int hi) { return lo + static_cast<int>(next() % (hi - lo + 1)); }
-};
+using SplitMix = gazed::algo::SplitMix64;
 
 constexpr int kLatents = 8;
 

@@ -22,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "algo/splitmix.h"
 #include "hal/frame.h"
 #include "hal/replay/recording.h"
 
@@ -41,27 +42,7 @@ struct Options {
 constexpr std::uint8_t kBackground = 110;
 constexpr double kPi = 3.14159265358979323846;
 
-// splitmix64: small, fast and fully specified.
-class Random {
-public:
-	explicit Random(std::uint64_t seed)
-		: state_(seed)
-	{
-	}
-	std::uint64_t next()
-	{
-		std::uint64_t z = (state_ += 0x9e3779b97f4a7c15ull);
-		z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-		z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-		return z ^ (z >> 31);
-	}
-	// Uniform in [0, 1).
-	double uniform() { return static_cast<double>(next() >> 11) * (1.0 / 9007199254740992.0); }
-	double range(double low, double high) { return low + (high - low) * uniform(); }
-
-private:
-	std::uint64_t state_;
-};
+using Random = gazed::algo::SplitMix64;
 
 // A smooth signal in [-1, 1]: two sinusoids of seeded frequency and phase.
 struct Wave {
@@ -191,7 +172,7 @@ int main(int argc, char **argv)
 	const cv::Point2d photo_center(photo_gray.cols / 2.0, photo_gray.rows / 2.0);
 	const cv::Point2d canvas_center(options.width / 2.0, options.height / 2.0);
 
-	Random random(options.seed);
+	Random random{ options.seed };
 	const Wave roll(random), shift_x(random), shift_y(random), zoom(random);
 	const double max_roll_deg = 8.0;
 	const double max_shift_x = 0.06 * options.width;

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "algo/random_forest.h"
+#include "algo/splitmix.h"
 #include "daemon/forest_file.h"
 #include "hal/replay/recording.h"
 #include "tests/support/alloc_counter.h"
@@ -29,17 +30,7 @@ using gazed::daemon::load_forest;
 using gazed::daemon::save_forest;
 
 // Our own generator: the data must not change with the standard library.
-struct TestRng {
-	std::uint64_t state;
-	std::uint64_t next()
-	{
-		std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-		z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-		z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-		return z ^ (z >> 31);
-	}
-	int in(int lo, int hi) { return lo + static_cast<int>(next() % (hi - lo + 1)); }
-};
+using TestRng = gazed::algo::SplitMix64;
 
 // Features uniform in [-100, 100]; label(row) decides the class.
 template <typename LabelFn>
