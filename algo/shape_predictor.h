@@ -101,9 +101,12 @@ private:
 
 // The box whose unnormalizing transform maps the model's mean shape best
 // (least squares, x and y scale and offset separately) onto shape
-// (model.num_landmarks points in pixels). Used to start a frame from the
-// previous frame's landmarks. Returns an empty box for a degenerate shape
-// (collapsed, mirrored or not finite).
+// (model.num_landmarks points in pixels): a box for landmarks that came
+// without one (a recording, a test). The tracker does not use it: measured on
+// the Hamilton clip, boxes re-derived from each frame's shape jitter and
+// agree with dlib worse than the detector's box moved with the landmarks
+// (algo/tracker.h). Returns an empty box for a degenerate shape (collapsed,
+// mirrored or not finite).
 RectI box_from_shape(const ShapePredictorModel &model, const Point2f *shape);
 
 } // namespace gazed::algo

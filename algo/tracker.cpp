@@ -125,11 +125,21 @@ float Tracker::fit_quality(const GrayImageView &image, const RectI &box,
 	return static_cast<float>(std::min(fit, visible));
 }
 
-RectI Tracker::tracking_box() const
+RectI Tracker::box_of(const FollowedBox &f)
 {
-	const double half_w = 0.5 * followed_.width, half_h = 0.5 * followed_.height;
-	return RectI{ std::lround(followed_.cx - half_w), std::lround(followed_.cy - half_h),
-		      std::lround(followed_.cx + half_w), std::lround(followed_.cy + half_h) };
+	const double half_w = 0.5 * f.width, half_h = 0.5 * f.height;
+	return RectI{ std::lround(f.cx - half_w), std::lround(f.cy - half_h),
+		      std::lround(f.cx + half_w), std::lround(f.cy + half_h) };
+}
+
+RectI Tracker::tracking_box() const { return box_of(followed_); }
+
+void Tracker::anchor_followed_box(const RectI &box, double shift_x, double shift_y, double scale)
+{
+	followed_.cx = 0.5 * double(box.left + box.right) + shift_x;
+	followed_.cy = 0.5 * double(box.top + box.bottom) + shift_y;
+	followed_.width = double(box.right - box.left) * scale;
+	followed_.height = double(box.bottom - box.top) * scale;
 }
 
 // Moves the followed box with the landmarks: by the shift of their centroid
@@ -150,10 +160,7 @@ void Tracker::follow_shape(const RectI *detected, std::uint64_t frame)
 	spread = std::sqrt(spread / kNumLandmarks);
 
 	if (detected) {
-		followed_.cx = 0.5 * double(detected->left + detected->right);
-		followed_.cy = 0.5 * double(detected->top + detected->bottom);
-		followed_.width = double(detected->right - detected->left);
-		followed_.height = double(detected->bottom - detected->top);
+		anchor_followed_box(*detected, 0.0, 0.0, 1.0);
 	} else if (followed_.shape_spread > 0.0 && spread > 0.0) {
 		const double scale = spread / followed_.shape_spread;
 		followed_.cx += cx - followed_.shape_cx;
@@ -168,10 +175,7 @@ void Tracker::follow_shape(const RectI *detected, std::uint64_t frame)
 	Snapshot &snapshot = history_[frame % kHistory];
 	snapshot.frame = frame;
 	snapshot.track = track_;
-	snapshot.box = tracking_box();
-	snapshot.shape_cx = cx;
-	snapshot.shape_cy = cy;
-	snapshot.shape_spread = spread;
+	snapshot.followed = followed_;
 }
 
 void Tracker::drop_face()
@@ -197,9 +201,11 @@ double overlap(const RectI &a, const RectI &b)
 
 void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count)
 {
-	const Snapshot &then = history_[detected_frame % kHistory];
-	if (!tracking_ || then.frame != detected_frame || then.track != track_)
+	const Snapshot &snapshot = history_[detected_frame % kHistory];
+	if (!tracking_ || snapshot.frame != detected_frame || snapshot.track != track_)
 		return;
+	const FollowedBox &then = snapshot.followed;
+	const RectI then_box = box_of(then);
 
 	const RectI *match = nullptr;
 	double best = 0.3;   // intersection over union that counts as the same face
@@ -208,7 +214,7 @@ void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count
 		if (faces[i].width() < config_.min_face_px)
 			continue;
 		++usable;
-		const double o = overlap(faces[i], then.box);
+		const double o = overlap(faces[i], then_box);
 		if (o >= best) {
 			best = o;
 			match = &faces[i];
@@ -220,12 +226,8 @@ void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count
 		const double scale = then.shape_spread > 0.0
 					     ? followed_.shape_spread / then.shape_spread
 					     : 1.0;
-		followed_.cx = 0.5 * double(match->left + match->right) +
-			       (followed_.shape_cx - then.shape_cx);
-		followed_.cy = 0.5 * double(match->top + match->bottom) +
-			       (followed_.shape_cy - then.shape_cy);
-		followed_.width = double(match->right - match->left) * scale;
-		followed_.height = double(match->bottom - match->top) * scale;
+		anchor_followed_box(*match, followed_.shape_cx - then.shape_cx,
+				    followed_.shape_cy - then.shape_cy, scale);
 		verify_misses_ = 0;
 		++confirmed_;
 		return;

@@ -66,7 +66,6 @@ public:
 
 	std::uint64_t acquisitions() const { return acquisitions_; }
 	std::uint64_t losses() const { return losses_; }
-	const ShapePredictor &predictor() const { return predictor_; }
 
 private:
 	static constexpr int kMaxFaces = 16;
@@ -97,9 +96,13 @@ private:
 	// landmark model was trained on) without the detector's jitter.
 	struct FollowedBox {
 		double cx = 0.0, cy = 0.0, width = 0.0, height = 0.0;
+		// The landmarks the box was last moved with.
 		double shape_cx = 0.0, shape_cy = 0.0, shape_spread = 0.0;
 	} followed_;
+	static RectI box_of(const FollowedBox &followed);
 	void follow_shape(const RectI *detected, std::uint64_t frame);
+	// Puts the followed box on a detector's box, shifted and scaled.
+	void anchor_followed_box(const RectI &box, double shift_x, double shift_y, double scale);
 	void drop_face();
 
 	// Recent followed boxes, so a verification of frame k can be compared
@@ -107,8 +110,7 @@ private:
 	struct Snapshot {
 		std::uint64_t frame = ~std::uint64_t(0);
 		std::uint64_t track = 0;
-		RectI box;
-		double shape_cx = 0.0, shape_cy = 0.0, shape_spread = 0.0;
+		FollowedBox followed;
 	};
 	static constexpr int kHistory = 128;
 	std::array<Snapshot, kHistory> history_{};
