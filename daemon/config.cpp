@@ -306,6 +306,30 @@ const std::vector<Key> &keys()
 		{ "eyes", "failure_handling", boolean([](Config &c, bool v) { c.eyes.failure_handling = v; }) },
 		{ "eyes", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.eyes.calibration_frames = int(v); }) },
 
+		// [screen]: algo/screen_geometry.h
+		{ "screen", "width_mm", number(10.0, 10000.0, [](Config &c, double v) { c.screen.width_mm = v; }) },
+		{ "screen", "height_mm", number(10.0, 10000.0, [](Config &c, double v) { c.screen.height_mm = v; }) },
+		{ "screen", "width_px", integer(16, 65535, [](Config &c, std::int64_t v) { c.screen.width_px = int(v); }) },
+		{ "screen", "height_px", integer(16, 65535, [](Config &c, std::int64_t v) { c.screen.height_px = int(v); }) },
+		{ "screen", "centre_mm", [](const toml::node &node, Config &c, std::string &why) {
+			  const toml::array *a = node.as_array();
+			  if (!a || a->size() != 3 || !(*a)[0].is_number() || !(*a)[1].is_number() ||
+			      !(*a)[2].is_number()) {
+				  why = "must be [x, y, z], three numbers (mm, camera coordinates)";
+				  return false;
+			  }
+			  for (int i = 0; i < 3; ++i) {
+				  const double v = *(*a)[i].value<double>();
+				  if (!(std::fabs(v) <= 10000.0)) {
+					  why = "must hold coordinates within 10 m of the camera";
+					  return false;
+				  }
+				  c.screen.centre_mm[i] = v;
+			  }
+			  return true;
+		  } },
+		{ "screen", "tilt_deg", number(-80.0, 80.0, [](Config &c, double v) { c.screen.tilt_deg = v; }) },
+
 		{ "daemon", "max_frames", integer(0, INT64_MAX, [](Config &c, std::int64_t v) { c.max_frames = v; }) },
 		{ "daemon", "log_level", string([](Config &c, const std::string &v, std::string &why) {
 			  if (!parse_log_level(v, c.log_level)) {
@@ -369,7 +393,7 @@ bool parse_config(std::string_view text, const std::string &path, Config &config
 		const toml::table *section_table = section_node.as_table();
 		if (!section_table) {
 			error = where(path, section_node.source()) + ": '" + section +
-				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, daemon";
+				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, daemon";
 			return false;
 		}
 		for (const auto &[key, node] : *section_table) {

@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 
+#include "algo/screen_geometry.h"
 #include "algo/tracker.h"
 #include "daemon/eye_models.h"
 #include "daemon/gpio_config.h"
@@ -52,6 +53,9 @@ struct Config {
 
 	// [gpio] pulse, level and button lines (daemon/gpio_output.h)
 	GpioConfig gpio;
+
+	// [screen] where the screen is relative to the camera (pointer, attention)
+	algo::ScreenGeometry screen;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal
