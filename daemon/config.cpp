@@ -8,7 +8,9 @@
 #include <vector>
 
 #include <toml++/toml.h>
+#include <grp.h>
 
+#include "daemon/profiles.h"
 #include "daemon/result_fields.h"
 #include "hal/hid.h"
 
@@ -305,6 +307,78 @@ const std::vector<Key> &keys()
 		{ "eyes", "closed_threshold", number(0.0, 1.0, [](Config &c, double v) { c.eyes.closed_threshold = float(v); }) },
 		{ "eyes", "failure_handling", boolean([](Config &c, bool v) { c.eyes.failure_handling = v; }) },
 		{ "eyes", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.eyes.calibration_frames = int(v); }) },
+
+		{ "control", "socket", string([](Config &c, const std::string &v, std::string &why) {
+			  if (!v.empty() && v.front() != '/') {
+				  why = "must be an absolute path (or \"\" for no socket), not \"" + v + "\"";
+				  return false;
+			  }
+			  if (v.size() >= 108) {
+				  why = "is longer than a Unix socket path may be (107 bytes)";
+				  return false;
+			  }
+			  c.control.socket = v;
+			  c.control.socket_set = true;
+			  return true;
+		  }) },
+		{ "control", "mode", string([](Config &c, const std::string &v, std::string &why) {
+			  unsigned mode = 0;
+			  bool octal = v.size() >= 3 && v.size() <= 4;
+			  for (char ch : v) {
+				  if (ch < '0' || ch > '7')
+					  octal = false;
+				  else
+					  mode = mode * 8 + unsigned(ch - '0');
+			  }
+			  if (!octal || mode > 0777) {
+				  why = "must be octal permission bits such as \"0660\", not \"" + v + "\"";
+				  return false;
+			  }
+			  // Anyone may otherwise switch profiles and record camera images.
+			  if (mode & 0002) {
+				  why = "must not let every user write (\"" + v + "\" has o+w); use a group";
+				  return false;
+			  }
+			  c.control.mode = mode;
+			  return true;
+		  }) },
+		{ "control", "group", string([](Config &c, const std::string &v, std::string &why) {
+			  if (!v.empty()) {
+				  group entry, *found = nullptr;
+				  char buffer[4096];
+				  if (getgrnam_r(v.c_str(), &entry, buffer, sizeof(buffer), &found) != 0 || !found) {
+					  why = "names no group on this system: \"" + v + "\"";
+					  return false;
+				  }
+			  }
+			  c.control.group = v;
+			  return true;
+		  }) },
+		{ "control", "allow_record", boolean([](Config &c, bool v) { c.control.allow_record = v; }) },
+		{ "control", "record_dir", string([](Config &c, const std::string &v, std::string &why) {
+			  if (v.empty() || v.front() != '/') {
+				  why = "must be an absolute directory path, not \"" + v + "\"";
+				  return false;
+			  }
+			  c.control.record_dir = v;
+			  return true;
+		  }) },
+		{ "control", "max_record_seconds", integer(1, 86400, [](Config &c, std::int64_t v) { c.control.max_record_seconds = int(v); }) },
+		{ "profiles", "dir", string([](Config &c, const std::string &v, std::string &why) {
+			  if (v.empty() || v.front() != '/') {
+				  why = "must be an absolute directory path, not \"" + v + "\"";
+				  return false;
+			  }
+			  c.profiles.dir = v;
+			  return true;
+		  }) },
+		{ "profiles", "active", string([](Config &c, const std::string &v, std::string &why) {
+			  if (!valid_profile_name(v, why))
+				  return false;
+			  c.profiles.active = v;
+			  return true;
+		  }) },
+		{ "profiles", "remember", boolean([](Config &c, bool v) { c.profiles.remember = v; }) },
 
 		{ "daemon", "max_frames", integer(0, INT64_MAX, [](Config &c, std::int64_t v) { c.max_frames = v; }) },
 		{ "daemon", "log_level", string([](Config &c, const std::string &v, std::string &why) {

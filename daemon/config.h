@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "algo/tracker.h"
+#include "daemon/control_config.h"
 #include "daemon/eye_models.h"
 #include "daemon/gpio_config.h"
 #include "daemon/hid_config.h"
@@ -52,6 +53,11 @@ struct Config {
 
 	// [gpio] pulse, level and button lines (daemon/gpio_output.h)
 	GpioConfig gpio;
+
+	// [control] the local control socket, [profiles] user profiles
+	// (daemon/control_config.h, docs/CONTROL.md)
+	ControlConfig control;
+	ProfilesConfig profiles;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal

@@ -9,12 +9,14 @@
 #include <time.h>
 
 #include "daemon/annotate.h"
+#include "daemon/control_session.h"
 #include "daemon/eye_models.h"
 #include "daemon/frame_processor.h"
 #include "daemon/gpio_output.h"
 #include "daemon/hid_output.h"
 #include "daemon/landmark_model.h"
 #include "daemon/log.h"
+#include "daemon/profiles.h"
 #include "daemon/results_json.h"
 #include "daemon/service_notify.h"
 #include "hal/camera.h"
@@ -82,6 +84,12 @@ void reload_config(Config &active, FrameProcessor &processor, ServiceNotifier &n
 	Config fresh;
 	std::string error;
 	if (!load_config_file(active.source_path, fresh, error)) {
+		GAZED_LOG_ERROR("reload failed, keeping the running configuration: %s", error.c_str());
+		notifier.reload_done();
+		return;
+	}
+	// The active profile over the file (daemon/profiles.h).
+	if (!apply_profile(active.profiles.active, fresh, error)) {
 		GAZED_LOG_ERROR("reload failed, keeping the running configuration: %s", error.c_str());
 		notifier.reload_done();
 		return;
@@ -255,6 +263,16 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	const double cy = has_principal_point ? config.tracker.head_pose.cy : 0.5 * camera->height();
 
 	ServiceNotifier notifier;
+	// The control socket ([control], docs/CONTROL.md): commands are applied
+	// between frames, in control.poll().
+	ControlSession control;
+	if (!control.open(config, camera_spec, camera->live(), camera->width(), camera->height(),
+			  camera->frame_rate(), error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitOutput;
+	}
+	control.set_reload_handler([&] { reload_config(config, *processor, notifier); });
+	control.set_tracker(&processor->tracker());
 	algo::FrameResult result;
 	double process_ms_sum = 0.0;
 	const std::int64_t run_start = monotonic_ns();
@@ -266,6 +284,7 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 			break;
 		if (g_reload.exchange(false))
 			reload_config(config, *processor, notifier);
+		control.poll();
 
 		hal::FrameView frame;
 		const hal::CaptureStatus status = camera->acquire(frame, 100);
@@ -313,6 +332,8 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 			hid.write(result, monotonic_ns());
 		if (gpio.active())
 			gpio.update(result, monotonic_ns());
+		control.after_frame(frame, result, process_ms, summary, hid, gpio,
+				    camera->skipped_frames());
 
 		if (results->is_open() || recording.is_open()) {
 			results->write(result);
@@ -346,6 +367,7 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	}
 
 	notifier.stopping();
+	control.close();
 	camera->stop();
 	if (hid.active())
 		GAZED_LOG_INFO("%s", hid.summary().c_str());

@@ -11,6 +11,7 @@
 #include "daemon/config.h"
 #include "daemon/daemon.h"
 #include "daemon/log.h"
+#include "daemon/profiles.h"
 
 using namespace gazed::daemon;
 
@@ -73,6 +74,16 @@ int main(int argc, char **argv)
 	if (!config_path.empty()) {
 		std::string error;
 		if (!load_config_file(config_path, config, error)) {
+			std::fprintf(stderr, "gazed: error: %s\n", error.c_str());
+			return kExitConfig;
+		}
+	}
+
+	// The user profile ([profiles], daemon/profiles.h) over the file, before
+	// the command line.
+	{
+		std::string error;
+		if (!apply_start_profile(config, error)) {
 			std::fprintf(stderr, "gazed: error: %s\n", error.c_str());
 			return kExitConfig;
 		}

@@ -1,0 +1,396 @@
+// The control socket end to end: the real gazed runs on the bundled replay
+// (looped, at its frame rate) with a socket in a temporary folder, and the
+// real gazectl drives it: status, profiles, reload, record, calibrate, bad
+// clients, and gazectl's own errors.
+#include <algorithm>
+#include <chrono>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <thread>
+
+#include <poll.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "hal/replay/recording.h"
+#include "tests/support/run_command.h"
+
+extern char **environ;
+
+using gazed::test::CommandResult;
+using gazed::test::run_command;
+
+namespace {
+
+const std::string kGazed = GAZED_BIN;
+const std::string kGazectl = GAZECTL_BIN;
+const std::string kReplay = GAZED_BUNDLED_REPLAY;
+
+void write_text(const std::string &path, const std::string &text)
+{
+	std::ofstream(path, std::ios::binary) << text;
+}
+
+std::string raw_exchange(const std::string &path, const std::string &bytes)
+{
+	sockaddr_un address = {};
+	address.sun_family = AF_UNIX;
+	std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", path.c_str());
+	const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+	if (::connect(fd, reinterpret_cast<sockaddr *>(&address), sizeof(address)) != 0) {
+		::close(fd);
+		return "<no connection>";
+	}
+	::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
+	std::string reply;
+	char buffer[4096];
+	for (;;) {
+		pollfd in = { fd, POLLIN, 0 };
+		if (::poll(&in, 1, 5000) <= 0)
+			break;
+		const ssize_t got = ::recv(fd, buffer, sizeof(buffer), 0);
+		if (got <= 0)
+			break;
+		reply.append(buffer, std::size_t(got));
+	}
+	::close(fd);
+	return reply;
+}
+
+class ControlDaemon : public ::testing::Test {
+protected:
+	static void SetUpTestSuite()
+	{
+		if (kReplay.empty() || !std::filesystem::exists(kReplay))
+			return;
+		dir_ = gazed::test::make_temp_dir();
+		std::filesystem::create_directories(dir_ + "/run");
+		std::filesystem::create_directories(dir_ + "/profiles");
+		socket_ = dir_ + "/run/control.sock";
+		write_main_config("");
+		write_text(dir_ + "/profiles/strict.toml",
+			   "# a stricter tracker\n[tracker]\nmin_fit_quality = 0.77\nmin_face_px = 41\n");
+		write_text(dir_ + "/profiles/broken.toml", "[tracker]\nmin_fit_quality = 0.5\nmin_face_pix = 41\n");
+		const std::string command = "exec " + kGazed + " --config " + dir_ +
+					    "/gazed.toml --camera replay:" + kReplay +
+					    " --loop --realtime --no-eyes >" + dir_ + "/gazed.log 2>&1";
+		const char *argv[] = { "/bin/sh", "-c", command.c_str(), nullptr };
+		if (posix_spawn(&pid_, "/bin/sh", nullptr, nullptr, const_cast<char **>(argv), environ) != 0)
+			pid_ = -1;
+		// The model loads first; then the socket appears.
+		for (int i = 0; i < 1200 && pid_ > 0 && !std::filesystem::exists(socket_); ++i)
+			std::this_thread::sleep_for(std::chrono::milliseconds(100));
+	}
+	static void TearDownTestSuite()
+	{
+		if (pid_ > 0) {
+			::kill(pid_, SIGTERM);
+			int status = 0;
+			::waitpid(pid_, &status, 0);
+			exit_status_ok_ = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+			if (!exit_status_ok_)
+				std::fprintf(stderr, "gazed exited with %d:\n%s\n", status,
+					     gazed::test::read_file(dir_ + "/gazed.log").c_str());
+			EXPECT_TRUE(exit_status_ok_);
+			EXPECT_FALSE(std::filesystem::exists(socket_)) << "the socket outlived gazed";
+		}
+		if (!dir_.empty())
+			std::filesystem::remove_all(dir_);
+	}
+	static void write_main_config(const std::string &extra)
+	{
+		write_text(dir_ + "/gazed.toml", "[control]\nsocket = \"" + socket_ +
+							 "\"\nmode = \"0640\"\nallow_record = true\nrecord_dir = \"" +
+							 dir_ + "/rec\"\nmax_record_seconds = 10\n[profiles]\ndir = \"" +
+							 dir_ + "/profiles\"\n" + extra);
+	}
+	void SetUp() override
+	{
+		if (kReplay.empty() || !std::filesystem::exists(kReplay))
+			GTEST_SKIP() << "no bundled replay";
+		ASSERT_GT(pid_, 0);
+		ASSERT_TRUE(std::filesystem::exists(socket_))
+			<< "gazed made no socket:\n" << gazed::test::read_file(dir_ + "/gazed.log");
+		ASSERT_EQ(::waitpid(pid_, nullptr, WNOHANG), 0)
+			<< "gazed is not running:\n" << gazed::test::read_file(dir_ + "/gazed.log");
+	}
+	static CommandResult ctl(const std::string &args)
+	{
+		return run_command(kGazectl + " --socket " + socket_ + " " + args);
+	}
+	static nlohmann::json status()
+	{
+		const CommandResult r = ctl("--json status");
+		EXPECT_EQ(r.exit_code, 0) << r.err;
+		return nlohmann::json::parse(r.out, nullptr, false);
+	}
+
+	static inline std::string dir_;
+	static inline std::string socket_;
+	static inline pid_t pid_ = -1;
+	static inline bool exit_status_ok_ = false;
+};
+
+} // namespace
+
+TEST_F(ControlDaemon, SocketHasTheConfiguredMode)
+{
+	struct stat st;
+	ASSERT_EQ(::stat(socket_.c_str(), &st), 0);
+	EXPECT_TRUE(S_ISSOCK(st.st_mode));
+	EXPECT_EQ(st.st_mode & 07777, 0640u);
+}
+
+TEST_F(ControlDaemon, StatusFieldsArePresentAndFramesIncrease)
+{
+	// The first window of a second must be complete for fps.
+	std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+	const nlohmann::json a = status();
+	ASSERT_TRUE(a.is_object());
+	std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+	const nlohmann::json b = status();
+	ASSERT_TRUE(b.is_object());
+	std::printf("status: %s\n", b.dump().c_str());
+	EXPECT_TRUE(b["ok"].get<bool>());
+	EXPECT_GT(b["frames"].get<std::uint64_t>(), a["frames"].get<std::uint64_t>());
+	// --realtime on a 30 fps replay.
+	EXPECT_GT(b["fps"].get<double>(), 10.0);
+	EXPECT_LT(b["fps"].get<double>(), 45.0);
+	EXPECT_GT(b["latency_ms"]["process_mean"].get<double>(), 0.0);
+	EXPECT_GE(b["latency_ms"]["process_max"].get<double>(),
+		  b["latency_ms"]["process_mean"].get<double>());
+	EXPECT_TRUE(b["latency_ms"]["capture_to_result_mean"].is_null()); // a replay: not measurable
+	EXPECT_GT(b["uptime_s"].get<double>(), a["uptime_s"].get<double>());
+	EXPECT_LT(b["last_frame_age_s"].get<double>(), 1.0);
+	EXPECT_EQ(b["profile"].get<std::string>(), "default");
+	EXPECT_NE(b["camera"].get<std::string>().find("replay:"), std::string::npos);
+	const std::string state = b["tracking"]["state"].get<std::string>();
+	EXPECT_TRUE(state == "tracked" || state == "acquired" || state == "no_face") << state;
+	EXPECT_GT(b["frames_with_face"].get<std::uint64_t>(), 0u);
+	EXPECT_FALSE(b["eyes"]["enabled"].get<bool>());
+	EXPECT_EQ(b["calibration"]["state"].get<std::string>(), "none");
+	EXPECT_EQ(b["dropped_frames"].get<std::uint64_t>(), 0u);
+	EXPECT_FALSE(b["hid"]["active"].get<bool>());
+	EXPECT_EQ(b["hid"]["reports_dropped"].get<std::uint64_t>(), 0u);
+	EXPECT_EQ(b["gpio"]["pulses"].get<std::uint64_t>(), 0u);
+	// The human-readable form.
+	const CommandResult text = ctl("status");
+	EXPECT_EQ(text.exit_code, 0) << text.err;
+	for (const char *word : { "frames", "fps", "latency", "tracking", "calibration", "hid", "profile default" })
+		EXPECT_NE(text.out.find(word), std::string::npos) << word << " in\n" << text.out;
+}
+
+TEST_F(ControlDaemon, ProfileSwitchChangesTheRunningSettings)
+{
+	const nlohmann::json before = status();
+	EXPECT_NEAR(before["settings"]["min_fit_quality"].get<double>(), 0.35, 1e-6);
+	CommandResult r = ctl("profile strict");
+	ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+	EXPECT_NE(r.out.find("profile strict (was default"), std::string::npos) << r.out;
+	nlohmann::json s = status();
+	EXPECT_EQ(s["profile"].get<std::string>(), "strict");
+	EXPECT_NEAR(s["settings"]["min_fit_quality"].get<double>(), 0.77, 1e-6);
+	EXPECT_EQ(s["settings"]["min_face_px"].get<int>(), 41);
+	EXPECT_EQ(gazed::test::read_file(dir_ + "/profiles/active"), "strict\n");
+
+	// An unknown profile: an error, and the running one stays.
+	r = ctl("profile nobody");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("unknown profile \"nobody\""), std::string::npos) << r.err;
+	r = ctl("profile ../etc");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("not a profile name"), std::string::npos) << r.err;
+	// A profile with a bad key names its file, line and key.
+	r = ctl("profile broken");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find(dir_ + "/profiles/broken.toml:3: unknown key 'tracker.min_face_pix'"),
+		  std::string::npos)
+		<< r.err;
+	s = status();
+	EXPECT_EQ(s["profile"].get<std::string>(), "strict");
+	EXPECT_NEAR(s["settings"]["min_fit_quality"].get<double>(), 0.77, 1e-6);
+
+	// Back; "default" has no file: no overrides.
+	r = ctl("profile default");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	s = status();
+	EXPECT_EQ(s["profile"].get<std::string>(), "default");
+	EXPECT_NEAR(s["settings"]["min_fit_quality"].get<double>(), 0.35, 1e-6);
+	EXPECT_EQ(s["settings"]["min_face_px"].get<int>(), 30);
+}
+
+TEST_F(ControlDaemon, ReloadAppliesTheEditedConfigAndRefusesABrokenOne)
+{
+	write_main_config("[tracker]\nmin_face_px = 33\n");
+	CommandResult r = ctl("reload");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("reloaded"), std::string::npos) << r.out;
+	EXPECT_EQ(status()["settings"]["min_face_px"].get<int>(), 33);
+	write_main_config("[tracker]\nmin_face_px = \"big\"\n");
+	r = ctl("reload");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find(dir_ + "/gazed.toml:"), std::string::npos) << r.err;
+	EXPECT_NE(r.err.find("tracker.min_face_px"), std::string::npos) << r.err;
+	EXPECT_EQ(status()["settings"]["min_face_px"].get<int>(), 33);
+	// SIGHUP goes the same way.
+	write_main_config("[tracker]\nmin_face_px = 35\n");
+	::kill(pid_, SIGHUP);
+	int seen = 0;
+	for (int i = 0; i < 50 && seen != 35; ++i) {
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+		seen = status()["settings"]["min_face_px"].get<int>();
+	}
+	EXPECT_EQ(seen, 35);
+	write_main_config("");
+	ASSERT_EQ(ctl("reload").exit_code, 0);
+}
+
+TEST_F(ControlDaemon, RecordOneSecondMakesAReplayableRecording)
+{
+	const std::string path = dir_ + "/rec/one.gzrec";
+	std::filesystem::create_directories(dir_ + "/rec");
+	CommandResult r = ctl("record 1 one.gzrec");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.err.find("camera images"), std::string::npos) << r.err;
+	EXPECT_NE(r.out.find("camera images"), std::string::npos) << r.out;
+	EXPECT_NE(r.out.find(path), std::string::npos) << r.out;
+	// A second one while it runs.
+	r = ctl("record 1 two.gzrec");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("already running"), std::string::npos) << r.err;
+	nlohmann::json s;
+	for (int i = 0; i < 50; ++i) {
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+		s = status();
+		if (!s["recording"]["active"].get<bool>())
+			break;
+	}
+	ASSERT_FALSE(s["recording"]["active"].get<bool>());
+	EXPECT_EQ(s["recording"]["last_path"].get<std::string>(), path);
+	EXPECT_EQ(s["recording"]["last_error"].get<std::string>(), "");
+	const std::uint64_t frames = s["recording"]["last_frames"].get<std::uint64_t>();
+	std::printf("record 1: %llu frames in %s\n", (unsigned long long)frames, path.c_str());
+	// About one second of a 30 fps source (fewer where the machine is busy).
+	EXPECT_GE(frames, 5u);
+	EXPECT_LE(frames, 40u);
+
+	// The replay backend's reader takes every frame, each with its result line.
+	gazed::hal::RecordingReader reader;
+	std::string error;
+	ASSERT_TRUE(reader.open(path, error)) << error;
+	std::vector<std::uint8_t> pixels(std::size_t(reader.header().width) * reader.header().height);
+	gazed::hal::RecordedFrame frame;
+	std::uint64_t read = 0;
+	gazed::hal::RecordingStatus st;
+	while ((st = reader.read_next(frame, pixels, error)) == gazed::hal::RecordingStatus::Ok) {
+		++read;
+		EXPECT_NE(frame.text.find("\"frame\""), std::string::npos);
+	}
+	EXPECT_EQ(st, gazed::hal::RecordingStatus::EndOfStream) << error;
+	EXPECT_EQ(read, frames);
+	// And gazed runs on it.
+	const CommandResult replay = run_command(kGazed + " --camera replay:" + path +
+						 " --no-eyes --results -");
+	EXPECT_EQ(replay.exit_code, 0) << replay.err;
+	EXPECT_EQ(std::count(replay.out.begin(), replay.out.end(), '\n'), std::ptrdiff_t(frames));
+	// Not over an existing file, not out of the folder, not beyond the limit.
+	r = ctl("record 1 one.gzrec");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("exists; not overwriting"), std::string::npos) << r.err;
+	r = ctl("record 1 ../escape.gzrec");
+	EXPECT_EQ(r.exit_code, 1);
+	r = ctl("record 11");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("max_record_seconds = 10"), std::string::npos) << r.err;
+}
+
+TEST_F(ControlDaemon, CalibrateSaysItIsNotAvailable)
+{
+	const CommandResult r = ctl("calibrate");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("calibration not available"), std::string::npos) << r.err;
+}
+
+TEST_F(ControlDaemon, GarbageIsAnsweredWithAnErrorAndGazedRunsOn)
+{
+	const std::uint64_t before = status()["frames"].get<std::uint64_t>();
+	auto reply = nlohmann::json::parse(raw_exchange(socket_, "xyzzy\n"), nullptr, false);
+	ASSERT_TRUE(reply.is_object());
+	EXPECT_FALSE(reply["ok"].get<bool>());
+	EXPECT_NE(reply["error"].get<std::string>().find("unknown command"), std::string::npos);
+	reply = nlohmann::json::parse(raw_exchange(socket_, std::string("\x00\xff\xfe\n", 4)), nullptr, false);
+	ASSERT_TRUE(reply.is_object());
+	EXPECT_FALSE(reply["ok"].get<bool>());
+	reply = nlohmann::json::parse(raw_exchange(socket_, std::string(5000, 'A')), nullptr, false);
+	ASSERT_TRUE(reply.is_object());
+	EXPECT_FALSE(reply["ok"].get<bool>());
+	// Half a line, then gone.
+	{
+		sockaddr_un address = {};
+		address.sun_family = AF_UNIX;
+		std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", socket_.c_str());
+		const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+		ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr *>(&address), sizeof(address)), 0);
+		::send(fd, "prof", 4, MSG_NOSIGNAL);
+		::close(fd);
+	}
+	std::this_thread::sleep_for(std::chrono::milliseconds(300));
+	EXPECT_EQ(::waitpid(pid_, nullptr, WNOHANG), 0);
+	EXPECT_GT(status()["frames"].get<std::uint64_t>(), before);
+}
+
+TEST_F(ControlDaemon, GazectlErrorsWhenGazedIsNotThere)
+{
+	CommandResult r = run_command(kGazectl + " --socket " + dir_ + "/run/none.sock status");
+	EXPECT_EQ(r.exit_code, 3);
+	EXPECT_NE(r.err.find("does not exist"), std::string::npos) << r.err;
+	// A stale socket file: nobody listens.
+	const std::string stale = dir_ + "/run/stale.sock";
+	{
+		sockaddr_un address = {};
+		address.sun_family = AF_UNIX;
+		std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", stale.c_str());
+		const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+		ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr *>(&address), sizeof(address)), 0);
+		::close(fd);
+	}
+	r = run_command(kGazectl + " --socket " + stale + " status");
+	EXPECT_EQ(r.exit_code, 3);
+	EXPECT_NE(r.err.find("connection refused"), std::string::npos) << r.err;
+	if (getuid() != 0) {
+		::chmod(stale.c_str(), 0);
+		const std::string locked = dir_ + "/locked";
+		std::filesystem::create_directories(locked);
+		const std::string inside = locked + "/x.sock";
+		::chmod(locked.c_str(), 0);
+		r = run_command(kGazectl + " --socket " + inside + " status");
+		EXPECT_EQ(r.exit_code, 3);
+		EXPECT_NE(r.err.find("permission denied"), std::string::npos) << r.err;
+		::chmod(locked.c_str(), 0755);
+	}
+	r = run_command(kGazectl);
+	EXPECT_EQ(r.exit_code, 2);
+	r = run_command(kGazectl + " --socket " + socket_ + " frobnicate");
+	EXPECT_EQ(r.exit_code, 2);
+	EXPECT_NE(r.err.find("unknown command"), std::string::npos) << r.err;
+}
+
+// Without a usable socket directory gazed stops with exit 6 and says why.
+TEST_F(ControlDaemon, ASocketInAMissingFolderStopsGazed)
+{
+	const std::string config = dir_ + "/missing.toml";
+	write_text(config, "[control]\nsocket = \"" + dir_ + "/no/such/dir/c.sock\"\n");
+	const CommandResult r = run_command(kGazed + " --config " + config + " --camera replay:" + kReplay +
+					    " --no-eyes --frames 1");
+	EXPECT_EQ(r.exit_code, 6) << r.err;
+	EXPECT_NE(r.err.find(dir_ + "/no/such/dir does not exist"), std::string::npos) << r.err;
+}
