@@ -319,3 +319,61 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	session.close();
 	EXPECT_FALSE(std::filesystem::exists(config_.socket));
 }
+
+// Loop commands through the session: record refused unless allowed, the
+// calibrate hook (absent: "not available"; present: called with its args).
+TEST_F(ControlSocket, SessionRefusesRecordUnlessAllowedAndCallsTheCalibrateHook)
+{
+	Config config;
+	config.control.socket = config_.socket;
+	config.control.socket_set = true;
+	config.control.allow_record = false;
+	config.control.record_dir = dir_;
+	ControlSession session;
+	std::string error;
+	ASSERT_TRUE(session.open(config, "replay:test", false, 64, 48, 30.0, error)) << error;
+	std::atomic<bool> stop{ false };
+	std::thread loop([&] {
+		while (!stop) {
+			session.poll();
+			std::this_thread::sleep_for(std::chrono::milliseconds(2));
+		}
+	});
+	auto reply = reply_json(talk(config_.socket, "record 1\n"));
+	EXPECT_FALSE(reply["ok"].get<bool>());
+	EXPECT_NE(reply["error"].get<std::string>().find("allow_record = false"), std::string::npos)
+		<< reply.dump();
+	reply = reply_json(talk(config_.socket, "calibrate\n"));
+	EXPECT_FALSE(reply["ok"].get<bool>());
+	EXPECT_EQ(reply["error"].get<std::string>(), "calibration not available in this build/config");
+	stop = true;
+	loop.join();
+
+	std::string seen_args;
+	session.set_calibrate_handler([&](const std::string &args, std::string &message) {
+		seen_args = args;
+		message = "calibration started: look at the 9 points";
+		return true;
+	});
+	CalibrationStatus calibration;
+	std::snprintf(calibration.state, sizeof(calibration.state), "%s", "running");
+	calibration.residual_px = 12.5;
+	session.set_calibration(calibration);
+	stop = false;
+	std::thread loop2([&] {
+		while (!stop) {
+			session.poll();
+			std::this_thread::sleep_for(std::chrono::milliseconds(2));
+		}
+	});
+	reply = reply_json(talk(config_.socket, "calibrate 9 points\n"));
+	stop = true;
+	loop2.join();
+	EXPECT_TRUE(reply["ok"].get<bool>()) << reply.dump();
+	EXPECT_EQ(reply["message"].get<std::string>(), "calibration started: look at the 9 points");
+	EXPECT_EQ(seen_args, "9 points");
+	const auto status = reply_json(talk(config_.socket, "status\n"));
+	EXPECT_EQ(status["calibration"]["state"].get<std::string>(), "running");
+	EXPECT_NEAR(status["calibration"]["residual_px"].get<double>(), 12.5, 1e-9);
+	EXPECT_TRUE(status["calibration"]["residual_deg"].is_null());
+}
