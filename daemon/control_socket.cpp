@@ -76,9 +76,21 @@ public:
 		out_ += name;
 		out_ += "\":";
 	}
-	void add(const char *name, bool value) { key(name), out_ += value ? "true" : "false"; }
-	void add(const char *name, std::uint64_t value) { key(name), out_ += std::to_string(value); }
-	void add(const char *name, int value) { key(name), out_ += std::to_string(value); }
+	void add(const char *name, bool value)
+	{
+		key(name);
+		out_ += value ? "true" : "false";
+	}
+	void add(const char *name, std::uint64_t value)
+	{
+		key(name);
+		out_ += std::to_string(value);
+	}
+	void add(const char *name, int value)
+	{
+		key(name);
+		out_ += std::to_string(value);
+	}
 	void add(const char *name, double value, int decimals = 3)
 	{
 		key(name);
@@ -98,7 +110,11 @@ public:
 		out_ += json_escape(value);
 		out_ += '"';
 	}
-	void add_null(const char *name) { key(name), out_ += "null"; }
+	void add_null(const char *name)
+	{
+		key(name);
+		out_ += "null";
+	}
 	void close() { out_ += '}'; }
 
 private:

@@ -150,6 +150,26 @@ TEST_F(ControlDaemon, SocketHasTheConfiguredMode)
 	EXPECT_EQ(st.st_mode & 07777, 0640u);
 }
 
+// The mode is what keeps others out: another user (nobody, not in the
+// socket's group) gets "permission denied" from gazectl. Needs root to
+// become that user.
+TEST_F(ControlDaemon, AnotherUserIsKeptOutByTheSocketMode)
+{
+	if (getuid() != 0 || !std::filesystem::exists("/usr/bin/setpriv"))
+		GTEST_SKIP() << "needs root and setpriv to run gazectl as another user";
+	// The folders may be entered; the socket itself (0640) is not writable.
+	::chmod(dir_.c_str(), 0755);
+	::chmod((dir_ + "/run").c_str(), 0755);
+	const CommandResult r = run_command("/usr/bin/setpriv --reuid=65534 --regid=65534 --clear-groups " +
+					    kGazectl + " --socket " + socket_ + " status");
+	::chmod((dir_ + "/run").c_str(), 0700);
+	::chmod(dir_.c_str(), 0700);
+	EXPECT_EQ(r.exit_code, 3) << r.out << r.err;
+	EXPECT_NE(r.err.find("permission denied"), std::string::npos) << r.err;
+	// The owner gets in.
+	EXPECT_EQ(ctl("status").exit_code, 0);
+}
+
 TEST_F(ControlDaemon, StatusFieldsArePresentAndFramesIncrease)
 {
 	// The first window of a second must be complete for fps.
