@@ -259,7 +259,9 @@ std::string ControlSession::apply_profile_command(const std::string &name)
 	GAZED_LOG_INFO("profile %s -> %s", previous.c_str(), name.c_str());
 	return std::string("{\"ok\":true,\"command\":\"profile\",\"profile\":\"") + json_escape(name) +
 	       "\",\"previous\":\"" + json_escape(previous) + "\",\"file\":\"" +
-	       json_escape(profile_file(*config_, name)) + "\"}";
+	       json_escape(profile_file(*config_, name)) +
+	       "\",\"note\":\"applied live as a reload is; camera, models, outputs, HID and GPIO "
+	       "lines change at the next start\"}";
 }
 
 std::string ControlSession::apply_record_command(int seconds, const std::string &requested)

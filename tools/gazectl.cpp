@@ -306,8 +306,9 @@ int main(int argc, char **argv)
 	if (command == "status")
 		print_status(parsed);
 	else if (command == "profile")
-		std::printf("profile %s (was %s, %s)\n", text_of(parsed["profile"]).c_str(),
-			    text_of(parsed["previous"]).c_str(), text_of(parsed["file"]).c_str());
+		std::printf("profile %s (was %s, %s)\nnote: %s\n", text_of(parsed["profile"]).c_str(),
+			    text_of(parsed["previous"]).c_str(), text_of(parsed["file"]).c_str(),
+			    text_of(parsed["note"]).c_str());
 	else if (command == "record")
 		std::printf("recording %s s into %s\nnote: %s\n", text_of(parsed["seconds"]).c_str(),
 			    text_of(parsed["path"]).c_str(), text_of(parsed["warning"]).c_str());

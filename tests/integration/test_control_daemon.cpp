@@ -80,15 +80,30 @@ protected:
 		write_text(dir_ + "/profiles/strict.toml",
 			   "# a stricter tracker\n[tracker]\nmin_fit_quality = 0.77\nmin_face_px = 41\n");
 		write_text(dir_ + "/profiles/broken.toml", "[tracker]\nmin_fit_quality = 0.5\nmin_face_pix = 41\n");
+		// A stale socket file, as a killed gazed leaves it: replaced at start.
+		{
+			sockaddr_un address = {};
+			address.sun_family = AF_UNIX;
+			std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", socket_.c_str());
+			const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+			stale_made_ = ::bind(fd, reinterpret_cast<sockaddr *>(&address), sizeof(address)) == 0;
+			::close(fd);
+		}
 		const std::string command = "exec " + kGazed + " --config " + dir_ +
 					    "/gazed.toml --camera replay:" + kReplay +
 					    " --loop --realtime --no-eyes >" + dir_ + "/gazed.log 2>&1";
 		const char *argv[] = { "/bin/sh", "-c", command.c_str(), nullptr };
 		if (posix_spawn(&pid_, "/bin/sh", nullptr, nullptr, const_cast<char **>(argv), environ) != 0)
 			pid_ = -1;
-		// The model loads first; then the socket appears.
-		for (int i = 0; i < 1200 && pid_ > 0 && !std::filesystem::exists(socket_); ++i)
+		// The model loads first; then the socket appears (the stale one
+		// refuses connections until then).
+		for (int i = 0; i < 1200 && pid_ > 0; ++i) {
+			if (raw_exchange(socket_, "status\n").find("\"ok\":true") != std::string::npos)
+				break;
+			if (::waitpid(pid_, nullptr, WNOHANG) != 0)
+				break;
 			std::this_thread::sleep_for(std::chrono::milliseconds(100));
+		}
 	}
 	static void TearDownTestSuite()
 	{
@@ -138,6 +153,7 @@ protected:
 	static inline std::string socket_;
 	static inline pid_t pid_ = -1;
 	static inline bool exit_status_ok_ = false;
+	static inline bool stale_made_ = false;
 };
 
 } // namespace
@@ -148,6 +164,9 @@ TEST_F(ControlDaemon, SocketHasTheConfiguredMode)
 	ASSERT_EQ(::stat(socket_.c_str(), &st), 0);
 	EXPECT_TRUE(S_ISSOCK(st.st_mode));
 	EXPECT_EQ(st.st_mode & 07777, 0640u);
+	EXPECT_TRUE(stale_made_);
+	EXPECT_NE(gazed::test::read_file(dir_ + "/gazed.log").find("replaced a stale socket file"),
+		  std::string::npos);
 }
 
 // The mode is what keeps others out: another user (nobody, not in the
