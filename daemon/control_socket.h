@@ -10,6 +10,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <string>
 #include <string_view>
@@ -56,10 +57,11 @@ struct ControlStatus {
 	char profile[65] = "default";
 	char camera[128] = "";
 	bool camera_live = false;
-	// Over the last complete window of about one second.
-	double fps = 0.0;
-	double process_ms_mean = 0.0;
-	double process_ms_max = 0.0;
+	// Over the last complete window of about one second (NaN, null in the
+	// reply, until the first one is complete).
+	double fps = std::numeric_limits<double>::quiet_NaN();
+	double process_ms_mean = std::numeric_limits<double>::quiet_NaN();
+	double process_ms_max = std::numeric_limits<double>::quiet_NaN();
 	bool capture_latency_valid = false;   // live cameras: monotonic capture time
 	double capture_latency_ms_mean = 0.0;
 	double capture_latency_ms_max = 0.0;

@@ -109,6 +109,7 @@ TEST(ControlReply, StatusReplyHasEveryField)
 	EXPECT_TRUE(j["latency_ms"]["capture_to_result_mean"].is_null());
 	EXPECT_EQ(j["calibration"]["state"].get<std::string>(), "none");
 	EXPECT_TRUE(j["calibration"]["residual_deg"].is_null());
+	EXPECT_TRUE(nlohmann::json::parse(format_status_reply(ControlStatus{}, 0))["fps"].is_null());
 	for (const char *key : { "uptime_s", "dropped_frames", "skipped_frames", "eyes", "hid", "gpio",
 				 "recording", "settings" })
 		EXPECT_TRUE(j.contains(key)) << key;
