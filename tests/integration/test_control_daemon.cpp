@@ -433,3 +433,41 @@ TEST_F(ControlDaemon, ASocketInAMissingFolderStopsGazed)
 	EXPECT_EQ(r.exit_code, 6) << r.err;
 	EXPECT_NE(r.err.find(dir_ + "/no/such/dir does not exist"), std::string::npos) << r.err;
 }
+
+// A profile chooses the outputs too: started with profile "lamp", whose file
+// drives a (simulated) GPIO level line from face presence, gazed really
+// drives it, and status says so.
+TEST(ControlProfiles, TheStartProfileConfiguresTheOutputs)
+{
+	if (kReplay.empty() || !std::filesystem::exists(kReplay))
+		GTEST_SKIP() << "no bundled replay";
+	const std::string dir = gazed::test::make_temp_dir();
+	const std::string sock = dir + "/c.sock", level = dir + "/level.txt";
+	std::filesystem::create_directories(dir + "/profiles");
+	write_text(dir + "/profiles/lamp.toml",
+		   "[gpio]\nlevel_line = \"sim:" + level + "\"\nlevel_field = \"face\"\n");
+	write_text(dir + "/gazed.toml", "[control]\nsocket = \"" + sock + "\"\n[profiles]\ndir = \"" + dir +
+						"/profiles\"\nactive = \"lamp\"\nremember = false\n");
+	const std::string command = "exec " + kGazed + " --config " + dir + "/gazed.toml --camera replay:" +
+				    kReplay + " --loop --realtime --no-eyes >" + dir + "/gazed.log 2>&1";
+	const char *argv[] = { "/bin/sh", "-c", command.c_str(), nullptr };
+	pid_t pid = -1;
+	ASSERT_EQ(posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char **>(argv), environ), 0);
+	nlohmann::json s;
+	for (int i = 0; i < 1200; ++i) {
+		s = nlohmann::json::parse(raw_exchange(sock, "status\n"), nullptr, false);
+		if ((s.is_object() && s.value("frames", 0) > 5) || ::waitpid(pid, nullptr, WNOHANG) != 0)
+			break;
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+	}
+	::kill(pid, SIGTERM);
+	::waitpid(pid, nullptr, 0);
+	ASSERT_TRUE(s.is_object()) << gazed::test::read_file(dir + "/gazed.log");
+	EXPECT_EQ(s["profile"].get<std::string>(), "lamp");
+	EXPECT_TRUE(s["gpio"]["active"].get<bool>());
+	EXPECT_GT(s["frames_with_face"].get<std::uint64_t>(), 0u);
+	// The face was there: the line went high ("T_NS 1").
+	const std::string edges = gazed::test::read_file(level);
+	EXPECT_NE(edges.find(" 1"), std::string::npos) << edges;
+	std::filesystem::remove_all(dir);
+}
