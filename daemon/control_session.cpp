@@ -41,6 +41,35 @@ std::string ok_reply(const char *command, const std::string &message)
 
 } // namespace
 
+bool switch_outputs(const Config &fresh, Config &active, HidOutput &hid, GpioOutputs &gpio,
+		    std::string &error)
+{
+	bool ok = true;
+	if (!(fresh.gpio == active.gpio)) {
+		active.gpio = fresh.gpio;
+		if (!gpio.open(active.gpio, error)) {
+			gpio.close();
+			error = "gpio: " + error + " (GPIO outputs off)";
+			ok = false;
+		} else {
+			GAZED_LOG_INFO("profile: GPIO lines reopened%s", gpio.active() ? "" : " (none)");
+		}
+	}
+	if (!(fresh.hid == active.hid)) {
+		hid.close();
+		active.hid = fresh.hid;
+		std::string hid_error;
+		if (!hid.open(active.hid, hid_error)) {
+			hid.close();
+			error += (ok ? "" : "; ") + std::string("hid: ") + hid_error + " (HID outputs off)";
+			ok = false;
+		} else {
+			GAZED_LOG_INFO("profile: HID devices reopened%s", hid.active() ? "" : " (none)");
+		}
+	}
+	return ok;
+}
+
 bool ControlSession::open(Config &config, const std::string &camera, bool camera_live, int width,
 			  int height, double fps, std::string &error)
 {
@@ -253,6 +282,10 @@ std::string ControlSession::apply_profile_command(const std::string &name)
 	config_->profiles.active = name;
 	if (reload_)
 		reload_();
+	if (outputs_ && !outputs_(probe, error)) {
+		GAZED_LOG_ERROR("profile %s: %s", name.c_str(), error.c_str());
+		return control_error_reply("profile " + name + " is active, but its outputs failed: " + error);
+	}
 	if (!remember_profile(*config_, error))
 		GAZED_LOG_WARN("profile %s: not remembered for the next start: %s", name.c_str(),
 			       error.c_str());
@@ -260,8 +293,8 @@ std::string ControlSession::apply_profile_command(const std::string &name)
 	return std::string("{\"ok\":true,\"command\":\"profile\",\"profile\":\"") + json_escape(name) +
 	       "\",\"previous\":\"" + json_escape(previous) + "\",\"file\":\"" +
 	       json_escape(profile_file(*config_, name)) +
-	       "\",\"note\":\"applied live as a reload is; camera, models, outputs, HID and GPIO "
-	       "lines change at the next start\"}";
+	       "\",\"note\":\"applied live as a reload is, HID devices and GPIO lines reopened where "
+	       "they changed; camera, models and result outputs change at the next start\"}";
 }
 
 std::string ControlSession::apply_record_command(int seconds, const std::string &requested)

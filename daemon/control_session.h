@@ -22,6 +22,12 @@ struct RunSummary;
 class HidOutput;
 class GpioOutputs;
 
+// Reopens the HID devices and GPIO lines of fresh where they differ from
+// active's, and takes them into active. False with error when one fails to
+// open (that output is then off).
+bool switch_outputs(const Config &fresh, Config &active, HidOutput &hid, GpioOutputs &gpio,
+		    std::string &error);
+
 class ControlSession {
 public:
 	// The pointer calibration's hook: called on the loop thread between
@@ -31,6 +37,9 @@ public:
 	using CalibrateHandler = std::function<bool(const std::string &arguments, std::string &message)>;
 	// The daemon's reload (reload_config): config file + active profile.
 	using ReloadHandler = std::function<void()>;
+	// After a profile switch: the outputs of fresh (file + new profile),
+	// reopened where they changed (switch_outputs). False with the reason.
+	using OutputsHandler = std::function<bool(const Config &fresh, std::string &message)>;
 
 	// Opens the socket of config.control (no-op when it is ""). config must
 	// outlive the session: reload and profile switches change it in place.
@@ -40,6 +49,7 @@ public:
 	bool is_open() const { return server_.is_open(); }
 
 	void set_reload_handler(ReloadHandler handler) { reload_ = std::move(handler); }
+	void set_outputs_handler(OutputsHandler handler) { outputs_ = std::move(handler); }
 	// Acquisition and loss counts for `status`.
 	void set_tracker(const algo::Tracker *tracker) { tracker_ = tracker; }
 	void set_calibrate_handler(CalibrateHandler handler) { calibrate_ = std::move(handler); }
@@ -70,6 +80,7 @@ private:
 	ControlServer server_;
 	Config *config_ = nullptr;
 	ReloadHandler reload_;
+	OutputsHandler outputs_;
 	CalibrateHandler calibrate_;
 	const algo::Tracker *tracker_ = nullptr;
 	ControlStatus status_;

@@ -273,6 +273,9 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	}
 	control.set_reload_handler([&] { reload_config(config, *processor, notifier); });
 	control.set_tracker(&processor->tracker());
+	control.set_outputs_handler([&](const Config &fresh, std::string &message) {
+		return switch_outputs(fresh, config, hid, gpio, message);
+	});
 	algo::FrameResult result;
 	double process_ms_sum = 0.0;
 	const std::int64_t run_start = monotonic_ns();

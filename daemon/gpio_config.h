@@ -24,6 +24,9 @@ struct GpioConfig {
 	bool button_active_low = false;
 	int button_debounce_ms = 30;
 	hal::GpioBias button_bias = hal::GpioBias::AsIs;
+
+	// A profile switch reopens the lines when this changes.
+	bool operator==(const GpioConfig &) const = default;
 };
 
 } // namespace gazed::daemon

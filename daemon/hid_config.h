@@ -14,6 +14,8 @@ struct HidAxisConfig {
 	std::string field;   // a result field name, "" for none (the axis rests centred)
 	double from = -1.0;  // field value mapped to the axis minimum ...
 	double to = 1.0;     // ... and to its maximum; from > to inverts the axis
+
+	bool operator==(const HidAxisConfig &) const = default;
 };
 
 struct HidConfig {
@@ -42,6 +44,9 @@ struct HidConfig {
 
 	// A button is pressed while its field is >= this (flags are 0 or 1).
 	double button_threshold = 0.5;
+
+	// A profile switch reopens the devices when this changes.
+	bool operator==(const HidConfig &) const = default;
 };
 
 } // namespace gazed::daemon

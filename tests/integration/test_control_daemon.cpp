@@ -79,6 +79,8 @@ protected:
 		write_main_config("");
 		write_text(dir_ + "/profiles/strict.toml",
 			   "# a stricter tracker\n[tracker]\nmin_fit_quality = 0.77\nmin_face_px = 41\n");
+		write_text(dir_ + "/profiles/lamp.toml", "[gpio]\nlevel_line = \"sim:" + dir_ +
+							     "/level.txt\"\nlevel_field = \"face\"\n");
 		write_text(dir_ + "/profiles/broken.toml", "[tracker]\nmin_fit_quality = 0.5\nmin_face_pix = 41\n");
 		// A stale socket file, as a killed gazed leaves it: replaced at start.
 		{
@@ -265,6 +267,30 @@ TEST_F(ControlDaemon, ProfileSwitchChangesTheRunningSettings)
 	EXPECT_EQ(s["profile"].get<std::string>(), "default");
 	EXPECT_NEAR(s["settings"]["min_fit_quality"].get<double>(), 0.35, 1e-6);
 	EXPECT_EQ(s["settings"]["min_face_px"].get<int>(), 30);
+}
+
+// Switching to a profile with other outputs reopens them while gazed runs.
+TEST_F(ControlDaemon, ProfileSwitchReopensTheOutputs)
+{
+	EXPECT_FALSE(status()["gpio"]["active"].get<bool>());
+	CommandResult r = ctl("profile lamp");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	nlohmann::json s = status();
+	EXPECT_EQ(s["profile"].get<std::string>(), "lamp");
+	EXPECT_TRUE(s["gpio"]["active"].get<bool>());
+	// The face is there: the simulated line goes high ("T_NS 1").
+	std::string edges;
+	for (int i = 0; i < 50 && edges.find(" 1") == std::string::npos; ++i) {
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+		edges = gazed::test::read_file(dir_ + "/level.txt");
+	}
+	EXPECT_NE(edges.find(" 1"), std::string::npos) << edges;
+	r = ctl("profile default");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_FALSE(status()["gpio"]["active"].get<bool>());
+	// Closing the line let it go low again.
+	edges = gazed::test::read_file(dir_ + "/level.txt");
+	EXPECT_EQ(edges.substr(edges.rfind(' ', edges.size() - 2) + 1), "0\n") << edges;
 }
 
 TEST_F(ControlDaemon, ReloadAppliesTheEditedConfigAndRefusesABrokenOne)
