@@ -9,6 +9,7 @@
 
 #include "algo/screen_geometry.h"
 #include "algo/tracker.h"
+#include "daemon/control_config.h"
 #include "daemon/eye_models.h"
 #include "daemon/gpio_config.h"
 #include "daemon/hid_config.h"
@@ -56,6 +57,10 @@ struct Config {
 
 	// [screen] where the screen is relative to the camera (pointer, attention)
 	algo::ScreenGeometry screen;
+	// [control] the local control socket, [profiles] user profiles
+	// (daemon/control_config.h, docs/CONTROL.md)
+	ControlConfig control;
+	ProfilesConfig profiles;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal
