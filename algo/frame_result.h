@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "algo/image.h"
+#include "algo/pointer_result.h"
 
 namespace gazed::algo {
 
@@ -77,6 +78,7 @@ struct FrameResult {
 	HeadPose head;
 	std::array<EyeResult, 2> eyes{};       // kEyeRight, kEyeLeft; eye stage off: all false
 	GazeResult gaze;
+	PointerResult pointer;                 // [pointer] (algo/pointer.h)
 };
 
 } // namespace gazed::algo

@@ -330,6 +330,45 @@ const std::vector<Key> &keys()
 		  } },
 		{ "screen", "tilt_deg", number(-80.0, 80.0, [](Config &c, double v) { c.screen.tilt_deg = v; }) },
 
+		// [pointer]: daemon/pointer_config.h, docs/POINTER.md
+		{ "pointer", "enabled", boolean([](Config &c, bool v) { c.pointer.enabled = v; }) },
+		{ "pointer", "source", string([](Config &c, const std::string &v, std::string &why) {
+			  if (!algo::parse_pointer_source(v, c.pointer.pointer.source)) {
+				  why = "must be \"gaze\" or \"head\", not \"" + v + "\"";
+				  return false;
+			  }
+			  return true;
+		  }) },
+		{ "pointer", "calibration_file", string([](Config &c, const std::string &v, std::string &) { c.pointer.calibration_file = v; return true; }) },
+		{ "pointer", "calibrate_on_start", boolean([](Config &c, bool v) { c.pointer.calibrate_on_start = v; }) },
+		{ "pointer", "calibrate_field", field_name([](Config &c, const std::string &v) { c.pointer.calibrate_field = v; }) },
+		{ "pointer", "calibrate_on_button", boolean([](Config &c, bool v) { c.pointer.calibrate_on_button = v; }) },
+		{ "pointer", "targets", integer(5, algo::kMaxCalibrationTargets, [](Config &c, std::int64_t v) { c.pointer.calibration.targets = int(v); }) },
+		{ "pointer", "validation_targets", integer(0, algo::kMaxValidationTargets, [](Config &c, std::int64_t v) { c.pointer.calibration.validation_targets = int(v); }) },
+		{ "pointer", "target_margin", number(0.0, 0.4, [](Config &c, double v) { c.pointer.calibration.margin = v; }) },
+		{ "pointer", "settle_ms", integer(0, 10000, [](Config &c, std::int64_t v) { c.pointer.calibration.settle_s = double(v) * 1e-3; }) },
+		{ "pointer", "collect_ms", integer(100, 10000, [](Config &c, std::int64_t v) { c.pointer.calibration.collect_s = double(v) * 1e-3; }) },
+		{ "pointer", "min_samples", integer(1, 1000, [](Config &c, std::int64_t v) { c.pointer.calibration.min_samples = int(v); }) },
+		{ "pointer", "max_retries", integer(0, 10, [](Config &c, std::int64_t v) { c.pointer.calibration.max_retries = int(v); }) },
+		{ "pointer", "saccade_deg_s", number(1.0, 1000.0, [](Config &c, double v) { c.pointer.calibration.saccade_deg_s = v; }) },
+		{ "pointer", "good_deg", number(0.1, 45.0, [](Config &c, double v) { c.pointer.calibration.good_deg = v; }) },
+		{ "pointer", "min_cutoff_hz", number(0.01, 100.0, [](Config &c, double v) { c.pointer.pointer.filter.min_cutoff_hz = v; }) },
+		{ "pointer", "beta", number(0.0, 10.0, [](Config &c, double v) { c.pointer.pointer.filter.beta = v; }) },
+		{ "pointer", "d_cutoff_hz", number(0.01, 100.0, [](Config &c, double v) { c.pointer.pointer.filter.d_cutoff_hz = v; }) },
+		{ "pointer", "dead_zone_px", number(0.0, 1000.0, [](Config &c, double v) { c.pointer.pointer.dead_zone_px = v; }) },
+		{ "pointer", "dwell_ms", integer(0, 60000, [](Config &c, std::int64_t v) { c.pointer.pointer.dwell_s = double(v) * 1e-3; }) },
+		{ "pointer", "dwell_radius_px", number(1.0, 5000.0, [](Config &c, double v) { c.pointer.pointer.dwell_radius_px = v; }) },
+		{ "pointer", "click_ms", integer(10, 5000, [](Config &c, std::int64_t v) { c.pointer.pointer.click_s = double(v) * 1e-3; }) },
+		{ "pointer", "joystick_source", string([](Config &c, const std::string &v, std::string &why) {
+			  if (!algo::parse_pointer_source(v, c.pointer.pointer.joystick_source)) {
+				  why = "must be \"gaze\" or \"head\", not \"" + v + "\"";
+				  return false;
+			  }
+			  return true;
+		  }) },
+		{ "pointer", "joystick_gain", number(0.001, 10.0, [](Config &c, double v) { c.pointer.pointer.joystick_gain = v; }) },
+		{ "pointer", "joystick_dead_zone_deg", number(0.0, 45.0, [](Config &c, double v) { c.pointer.pointer.joystick_dead_zone_deg = v; }) },
+
 		{ "daemon", "max_frames", integer(0, INT64_MAX, [](Config &c, std::int64_t v) { c.max_frames = v; }) },
 		{ "daemon", "log_level", string([](Config &c, const std::string &v, std::string &why) {
 			  if (!parse_log_level(v, c.log_level)) {
@@ -393,7 +432,7 @@ bool parse_config(std::string_view text, const std::string &path, Config &config
 		const toml::table *section_table = section_node.as_table();
 		if (!section_table) {
 			error = where(path, section_node.source()) + ": '" + section +
-				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, daemon";
+				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, pointer, daemon";
 			return false;
 		}
 		for (const auto &[key, node] : *section_table) {

@@ -13,6 +13,7 @@
 #include "daemon/gpio_config.h"
 #include "daemon/hid_config.h"
 #include "daemon/mqtt_publisher.h"
+#include "daemon/pointer_config.h"
 #include "hal/camera.h"
 
 namespace gazed::daemon {
@@ -56,6 +57,9 @@ struct Config {
 
 	// [screen] where the screen is relative to the camera (pointer, attention)
 	algo::ScreenGeometry screen;
+
+	// [pointer] gaze/head pointer, calibration, joystick (docs/POINTER.md)
+	PointerSettings pointer;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal

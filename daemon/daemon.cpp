@@ -15,6 +15,7 @@
 #include "daemon/hid_output.h"
 #include "daemon/landmark_model.h"
 #include "daemon/log.h"
+#include "daemon/pointer_output.h"
 #include "daemon/results_json.h"
 #include "daemon/service_notify.h"
 #include "hal/camera.h"
@@ -250,6 +251,12 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		GAZED_LOG_ERROR("%s", error.c_str());
 		return kExitOutput;
 	}
+	// [pointer]: the gaze/head pointer and its calibration (docs/POINTER.md).
+	auto pointer = std::make_unique<PointerOutput>();
+	if (!pointer->configure(config.pointer, config.screen, error)) {
+		GAZED_LOG_ERROR("%s", error.c_str());
+		return kExitConfig;
+	}
 	const bool has_principal_point = config.tracker.head_pose.has_principal_point;
 	const double cx = has_principal_point ? config.tracker.head_pose.cx : 0.5 * camera->width();
 	const double cy = has_principal_point ? config.tracker.head_pose.cy : 0.5 * camera->height();
@@ -309,6 +316,8 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		const double process_ms = double(monotonic_ns() - t0) * 1e-6;
 		process_ms_sum += process_ms;
 		summary.max_process_ms = std::max(summary.max_process_ms, process_ms);
+		if (pointer->enabled())
+			pointer->update(result, gpio.active() ? gpio.stats().button_presses : 0);
 		if (hid.active())
 			hid.write(result, monotonic_ns());
 		if (gpio.active())
@@ -347,6 +356,8 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 
 	notifier.stopping();
 	camera->stop();
+	if (pointer->enabled())
+		GAZED_LOG_INFO("%s", pointer->summary().c_str());
 	if (hid.active())
 		GAZED_LOG_INFO("%s", hid.summary().c_str());
 	hid.close();

@@ -29,6 +29,17 @@ constexpr std::array kFields = {
 	ResultFieldInfo{ ResultField::GazeX, "gaze.x", "" },
 	ResultFieldInfo{ ResultField::GazeY, "gaze.y", "" },
 	ResultFieldInfo{ ResultField::GazeZ, "gaze.z", "" },
+	ResultFieldInfo{ ResultField::PointerValid, "pointer.valid", "" },
+	ResultFieldInfo{ ResultField::PointerX, "pointer.x", "" },
+	ResultFieldInfo{ ResultField::PointerY, "pointer.y", "" },
+	ResultFieldInfo{ ResultField::PointerXPx, "pointer.x_px", "px" },
+	ResultFieldInfo{ ResultField::PointerYPx, "pointer.y_px", "px" },
+	ResultFieldInfo{ ResultField::PointerOnScreen, "pointer.on_screen", "" },
+	ResultFieldInfo{ ResultField::PointerDwellClick, "pointer.dwell_click", "" },
+	ResultFieldInfo{ ResultField::PointerCalibrating, "pointer.calibrating", "" },
+	ResultFieldInfo{ ResultField::PointerCalibrated, "pointer.calibrated", "" },
+	ResultFieldInfo{ ResultField::JoystickX, "joystick.x", "" },
+	ResultFieldInfo{ ResultField::JoystickY, "joystick.y", "" },
 };
 
 } // namespace
@@ -65,6 +76,35 @@ double result_field_value(const algo::FrameResult &result, ResultField field, bo
 		return result.face ? result.fit_quality : 0.0;
 	case ResultField::HeadValid:
 		return head.valid ? 1.0 : 0.0;
+	default:
+		break;
+	}
+	// Pointer fields (algo/pointer.h).
+	const algo::PointerResult &pointer = result.pointer;
+	switch (field) {
+	case ResultField::PointerValid: return pointer.valid ? 1.0 : 0.0;
+	case ResultField::PointerCalibrating: return pointer.calibrating ? 1.0 : 0.0;
+	case ResultField::PointerCalibrated: return pointer.calibrated ? 1.0 : 0.0;
+	case ResultField::PointerDwellClick: return pointer.dwell_click ? 1.0 : 0.0;
+	case ResultField::PointerX:
+	case ResultField::PointerY:
+	case ResultField::PointerXPx:
+	case ResultField::PointerYPx:
+	case ResultField::PointerOnScreen:
+		valid = pointer.valid;
+		switch (field) {
+		case ResultField::PointerX: return pointer.valid ? pointer.x : 0.0;
+		case ResultField::PointerY: return pointer.valid ? pointer.y : 0.0;
+		case ResultField::PointerXPx: return pointer.valid ? pointer.x_px : 0.0;
+		case ResultField::PointerYPx: return pointer.valid ? pointer.y_px : 0.0;
+		default: return pointer.valid && pointer.on_screen ? 1.0 : 0.0;
+		}
+	case ResultField::JoystickX:
+		valid = pointer.joystick_valid;
+		return valid ? pointer.joystick_x : 0.0;
+	case ResultField::JoystickY:
+		valid = pointer.joystick_valid;
+		return valid ? pointer.joystick_y : 0.0;
 	default:
 		break;
 	}

@@ -35,6 +35,18 @@ enum class ResultField {
 	GazeX,           // "gaze.x": unit direction, camera coordinates (into the camera: z = -1)
 	GazeY,           // "gaze.y"
 	GazeZ,           // "gaze.z"
+	// [pointer] (algo/pointer.h); invalid while the pointer has no position.
+	PointerValid,       // "pointer.valid": 1 while the pointer has a position
+	PointerX,           // "pointer.x": 0..1 left to right over the screen
+	PointerY,           // "pointer.y": 0..1 top to bottom
+	PointerXPx,         // "pointer.x_px": screen px
+	PointerYPx,         // "pointer.y_px"
+	PointerOnScreen,    // "pointer.on_screen": 1 when the ray meets the screen
+	PointerDwellClick,  // "pointer.dwell_click": 1 during the dwell click's pulse
+	PointerCalibrating, // "pointer.calibrating": 1 while a calibration shows its targets
+	PointerCalibrated,  // "pointer.calibrated": 1 when a calibration is applied
+	JoystickX,          // "joystick.x": -1..1, > 0 the user's right
+	JoystickY,          // "joystick.y": -1..1, > 0 down
 };
 
 struct ResultFieldInfo {

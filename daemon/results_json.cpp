@@ -109,6 +109,24 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 			line.add("}");
 		}
 	}
+	// [pointer]: only when it produced something (the pointer is off otherwise).
+	const algo::PointerResult &p = r.pointer;
+	if (p.valid || p.calibrating || p.calibrated || p.joystick_valid) {
+		line.add(",\"pointer\":{\"valid\":%s,\"calibrating\":%s,\"calibrated\":%s",
+			 p.valid ? "true" : "false", p.calibrating ? "true" : "false",
+			 p.calibrated ? "true" : "false");
+		if (p.calibrating)
+			line.add(",\"target\":%d", p.target);
+		if (p.valid)
+			line.add(",\"x\":%.4f,\"y\":%.4f,\"x_px\":%.1f,\"y_px\":%.1f,"
+				 "\"on_screen\":%s,\"dwell\":%.2f,\"dwell_click\":%s",
+				 finite(p.x), finite(p.y), finite(p.x_px), finite(p.y_px),
+				 p.on_screen ? "true" : "false", finite(p.dwell),
+				 p.dwell_click ? "true" : "false");
+		if (p.joystick_valid)
+			line.add(",\"joystick\":[%.3f,%.3f]", finite(p.joystick_x), finite(p.joystick_y));
+		line.add("}");
+	}
 	line.add("}\n");
 	return line.finish();
 }

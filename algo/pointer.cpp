@@ -1,0 +1,580 @@
+#include "algo/pointer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include <Eigen/Dense>
+
+namespace gazed::algo {
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+using Vec3 = std::array<double, 3>;
+using Mat3 = std::array<double, 9>;
+
+Vec3 mul(const Mat3 &m, const Vec3 &v)
+{
+	return { m[0] * v[0] + m[1] * v[1] + m[2] * v[2], m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+		 m[6] * v[0] + m[7] * v[1] + m[8] * v[2] };
+}
+
+Vec3 mul_transposed(const Mat3 &m, const Vec3 &v)
+{
+	return { m[0] * v[0] + m[3] * v[1] + m[6] * v[2], m[1] * v[0] + m[4] * v[1] + m[7] * v[2],
+		 m[2] * v[0] + m[5] * v[1] + m[8] * v[2] };
+}
+
+double dot(const Vec3 &a, const Vec3 &b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+Vec3 unit(const Vec3 &v)
+{
+	const double n = std::sqrt(dot(v, v));
+	return n > 0.0 ? Vec3{ v[0] / n, v[1] / n, v[2] / n } : Vec3{ 0.0, 0.0, -1.0 };
+}
+
+double angle_deg(const Vec3 &a, const Vec3 &b)
+{
+	return std::acos(std::clamp(dot(unit(a), unit(b)), -1.0, 1.0)) / kDeg;
+}
+
+constexpr Mat3 kIdentity{ 1, 0, 0, 0, 1, 0, 0, 0, 1 };
+
+// The direction from origin to a screen pixel, in the fit frame.
+Angles target_angles(const ScreenGeometry &screen, const PointerRay &ray, double x_px, double y_px)
+{
+	const Vec3 p = screen_pixel_to_camera(screen, x_px, y_px);
+	const Vec3 d = unit({ p[0] - ray.origin_mm[0], p[1] - ray.origin_mm[1], p[2] - ray.origin_mm[2] });
+	return direction_angles(mul_transposed(ray.frame, d));
+}
+
+ScreenPoint corrected_point(const ScreenGeometry &screen, const PointerFit &fit, const Vec3 &origin,
+			    const Mat3 &frame, const Angles &measured)
+{
+	const Angles a = fit.valid ? apply_fit(fit, measured) : measured;
+	return intersect_screen(screen, origin, mul(frame, angles_direction(a)));
+}
+
+bool parse_numbers(std::string_view text, double *out, int n)
+{
+	std::string copy(text);
+	const char *p = copy.c_str();
+	for (int i = 0; i < n; ++i) {
+		char *end = nullptr;
+		out[i] = std::strtod(p, &end);
+		if (end == p || !std::isfinite(out[i]))
+			return false;
+		p = end;
+	}
+	while (*p == ' ' || *p == '\t' || *p == '\r')
+		++p;
+	return *p == '\0';
+}
+
+} // namespace
+
+const char *pointer_source_name(PointerSource source)
+{
+	return source == PointerSource::Head ? "head" : "gaze";
+}
+
+bool parse_pointer_source(std::string_view text, PointerSource &source)
+{
+	if (text == "gaze")
+		source = PointerSource::Gaze;
+	else if (text == "head")
+		source = PointerSource::Head;
+	else
+		return false;
+	return true;
+}
+
+Angles direction_angles(const std::array<double, 3> &d)
+{
+	return { std::atan2(d[0], -d[2]), std::asin(std::clamp(d[1], -1.0, 1.0)) };
+}
+
+std::array<double, 3> angles_direction(const Angles &a)
+{
+	return { std::cos(a.pitch) * std::sin(a.yaw), std::sin(a.pitch),
+		 -std::cos(a.pitch) * std::cos(a.yaw) };
+}
+
+Angles apply_fit(const PointerFit &fit, const Angles &m)
+{
+	return { fit.yaw[0] + fit.yaw[1] * m.yaw + fit.yaw[2] * m.pitch,
+		 fit.pitch[0] + fit.pitch[1] * m.yaw + fit.pitch[2] * m.pitch };
+}
+
+bool fit_affine(const Angles *measured, const Angles *target, int n, PointerFit &fit,
+		std::string &error)
+{
+	if (n < 3) {
+		error = "an affine fit needs at least 3 fixations, got " + std::to_string(n);
+		return false;
+	}
+	// Normal equations over (1, yaw, pitch): fixed size, nothing allocated.
+	Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+	Eigen::Matrix<double, 3, 2> atb = Eigen::Matrix<double, 3, 2>::Zero();
+	Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+	for (int i = 0; i < n; ++i) {
+		const Eigen::Vector3d row(1.0, measured[i].yaw, measured[i].pitch);
+		ata += row * row.transpose();
+		atb += row * Eigen::RowVector2d(target[i].yaw, target[i].pitch);
+		mean += row.tail<2>() / n;
+	}
+	// Spread of the measured angles: a pointer that did not move between
+	// the targets (or only along a line) has nothing to fit.
+	Eigen::Matrix2d cov = ata.bottomRightCorner<2, 2>() / n - mean * mean.transpose();
+	const double spread = std::sqrt(std::max(0.0,
+		Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(0)));
+	if (spread < 0.2 * kDeg) {
+		char text[160];
+		std::snprintf(text, sizeof(text),
+			      "the measured directions of the %d fixations do not spread in 2D "
+			      "(smallest spread %.2f deg): did the pointer follow the targets?",
+			      n, spread / kDeg);
+		error = text;
+		return false;
+	}
+	const Eigen::Matrix<double, 3, 2> x = ata.ldlt().solve(atb);
+	fit.valid = true;
+	for (int i = 0; i < 3; ++i) {
+		fit.yaw[i] = x(i, 0);
+		fit.pitch[i] = x(i, 1);
+	}
+	fit.targets = n;
+	double sum = 0.0;
+	for (int i = 0; i < n; ++i) {
+		const Angles c = apply_fit(fit, measured[i]);
+		const double e = angle_deg(angles_direction(c), angles_direction(target[i]));
+		sum += e * e;
+	}
+	fit.fit_rms_deg = std::sqrt(sum / n);
+	return true;
+}
+
+std::string format_pointer_fit(const PointerFit &fit)
+{
+	char text[512];
+	std::snprintf(text, sizeof(text),
+		      "# gazed pointer calibration (docs/POINTER.md); angles in radians\n"
+		      "gazed-pointer-calibration 1\n"
+		      "source %s\n"
+		      "yaw %.9g %.9g %.9g\n"
+		      "pitch %.9g %.9g %.9g\n"
+		      "targets %d\n"
+		      "fit_rms_deg %.4f\n"
+		      "validation_deg %.4f\n"
+		      "validation_px %.2f\n"
+		      "end\n",
+		      pointer_source_name(fit.source), fit.yaw[0], fit.yaw[1], fit.yaw[2], fit.pitch[0],
+		      fit.pitch[1], fit.pitch[2], fit.targets, fit.fit_rms_deg, fit.validation_deg,
+		      fit.validation_px);
+	return text;
+}
+
+bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &error)
+{
+	PointerFit parsed;
+	const char *keys[] = { "source", "yaw", "pitch", "targets", "fit_rms_deg", "validation_deg",
+			       "validation_px" };
+	bool seen[7] = {};
+	bool header = false, end = false;
+	int line_no = 0;
+	std::size_t pos = 0;
+	auto fail = [&](const std::string &why) {
+		error = "line " + std::to_string(line_no) + ": " + why;
+		return false;
+	};
+	while (pos < text.size()) {
+		std::size_t eol = text.find('\n', pos);
+		if (eol == std::string_view::npos)
+			eol = text.size();
+		std::string_view line = text.substr(pos, eol - pos);
+		pos = eol + 1;
+		++line_no;
+		while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t'))
+			line.remove_suffix(1);
+		if (line.empty() || line[0] == '#')
+			continue;
+		if (end)
+			return fail("text after 'end'");
+		if (!header) {
+			if (line.rfind("gazed-pointer-calibration ", 0) != 0)
+				return fail("not a gazed pointer calibration (expected "
+					    "'gazed-pointer-calibration 1')");
+			if (line != "gazed-pointer-calibration 1")
+				return fail("unsupported version '" +
+					    std::string(line.substr(26)) + "' (this gazed reads 1)");
+			header = true;
+			continue;
+		}
+		if (line == "end") {
+			end = true;
+			continue;
+		}
+		const std::size_t space = line.find(' ');
+		const std::string_view key = line.substr(0, space);
+		const std::string_view value =
+			space == std::string_view::npos ? std::string_view() : line.substr(space + 1);
+		int k = -1;
+		for (int i = 0; i < 7; ++i)
+			if (key == keys[i])
+				k = i;
+		if (k < 0)
+			return fail("unknown key '" + std::string(key) + "'");
+		if (seen[k])
+			return fail(std::string(keys[k]) + " given twice");
+		seen[k] = true;
+		double v[3];
+		switch (k) {
+		case 0:
+			if (!parse_pointer_source(value, parsed.source))
+				return fail("source must be gaze or head, not '" + std::string(value) + "'");
+			break;
+		case 1:
+		case 2:
+			if (!parse_numbers(value, v, 3))
+				return fail(std::string(key) + " needs three numbers");
+			for (int i = 0; i < 3; ++i)
+				if (std::fabs(v[i]) > 100.0)
+					return fail(std::string(key) + " coefficient out of range: " +
+						    std::to_string(v[i]));
+			std::copy(v, v + 3, (k == 1 ? parsed.yaw : parsed.pitch).begin());
+			break;
+		case 3:
+			if (!parse_numbers(value, v, 1) || v[0] != std::floor(v[0]) || v[0] < 3 ||
+			    v[0] > kMaxCalibrationTargets)
+				return fail("targets must be an integer 3.." +
+					    std::to_string(kMaxCalibrationTargets));
+			parsed.targets = int(v[0]);
+			break;
+		default:
+			if (!parse_numbers(value, v, 1))
+				return fail(std::string(key) + " needs a number");
+			(k == 4 ? parsed.fit_rms_deg : k == 5 ? parsed.validation_deg : parsed.validation_px) = v[0];
+			break;
+		}
+	}
+	if (!header)
+		return fail("empty: no 'gazed-pointer-calibration 1' line");
+	for (int i = 0; i < 7; ++i)
+		if (!seen[i])
+			return fail("truncated: no '" + std::string(keys[i]) + "' line");
+	if (!end)
+		return fail("truncated: no 'end' line");
+	// A map that folds the plane (or nearly) cannot come from a calibration.
+	const double det = parsed.yaw[1] * parsed.pitch[2] - parsed.yaw[2] * parsed.pitch[1];
+	if (!(std::fabs(det) > 1e-3))
+		return fail("the yaw and pitch coefficients are singular (determinant " +
+			    std::to_string(det) + ")");
+	parsed.valid = true;
+	fit = parsed;
+	return true;
+}
+
+PointerRay pointer_ray(const FrameResult &result, PointerSource source)
+{
+	PointerRay ray;
+	const HeadPose &head = result.head;
+	if (!result.face || !head.valid)
+		return ray;
+	const EyeResult &right = result.eyes[kEyeRight];
+	const EyeResult &left = result.eyes[kEyeLeft];
+	const bool eyes_closed = right.observed && right.closed && left.closed;
+	if (source == PointerSource::Gaze) {
+		const GazeResult &gaze = result.gaze;
+		if (!right.observed || !gaze.valid)
+			return ray;
+		ray.valid = true;
+		ray.fixation_ok = !gaze.held && !right.closed && !left.closed;
+		ray.origin_mm = gaze.origin_mm;
+		ray.dir = unit(gaze.dir);
+		ray.frame = head.rotation;
+	} else {
+		const Mat3 &r = head.rotation;
+		ray.valid = true;
+		ray.fixation_ok = !eyes_closed;
+		ray.origin_mm = head.t_mm;
+		ray.dir = unit({ -r[2], -r[5], -r[8] });
+		ray.frame = kIdentity;
+	}
+	return ray;
+}
+
+std::array<double, 2> calibration_target(const CalibrationConfig &config, int index)
+{
+	const double m = config.margin, f = 1.0 - config.margin;
+	const std::array<std::array<double, 2>, kMaxCalibrationTargets> layout = { {
+		{ 0.5, 0.5 }, { m, m }, { f, m }, { f, f }, { m, f },
+		{ 0.5, m }, { f, 0.5 }, { 0.5, f }, { m, 0.5 },
+	} };
+	return layout[std::clamp(index, 0, kMaxCalibrationTargets - 1)];
+}
+
+std::array<double, 2> validation_target(const CalibrationConfig &config, int index)
+{
+	const double m = config.margin + 0.5 * (0.5 - config.margin);
+	const double f = 1.0 - m;
+	const std::array<std::array<double, 2>, kMaxValidationTargets> layout = { {
+		{ m, m }, { f, m }, { f, f }, { m, f },
+	} };
+	return layout[std::clamp(index, 0, kMaxValidationTargets - 1)];
+}
+
+void Calibrator::configure(const CalibrationConfig &config, const ScreenGeometry &screen,
+			   PointerSource source)
+{
+	config_ = config;
+	config_.targets = std::clamp(config_.targets, 3, kMaxCalibrationTargets);
+	config_.validation_targets = std::clamp(config_.validation_targets, 0, kMaxValidationTargets);
+	screen_ = screen;
+	source_ = source;
+	status_ = CalibrationStatus();
+}
+
+void Calibrator::start(std::int64_t t_ns)
+{
+	status_ = CalibrationStatus();
+	status_.state = CalibrationState::Running;
+	status_.total = config_.targets + config_.validation_targets;
+	fit_ = PointerFit();
+	begin_target(0, t_ns);
+}
+
+void Calibrator::cancel()
+{
+	if (running())
+		fail("cancelled");
+}
+
+void Calibrator::begin_target(int index, std::int64_t t_ns)
+{
+	if (index != status_.target)
+		retry_ = 0;
+	status_.target = index;
+	target_start_ns_ = t_ns;
+	collected_[index] = Collected();
+}
+
+void Calibrator::fail(const char *why)
+{
+	status_.state = CalibrationState::Failed;
+	std::snprintf(status_.reason, sizeof(status_.reason), "%s", why);
+}
+
+std::array<double, 2> Calibrator::target_px() const
+{
+	const int i = std::max(status_.target, 0);
+	const std::array<double, 2> t = i < config_.targets
+						? calibration_target(config_, i)
+						: validation_target(config_, i - config_.targets);
+	return { t[0] * screen_.width_px, t[1] * screen_.height_px };
+}
+
+bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
+{
+	if (!running())
+		return false;
+	// Angular speed of the measured ray: a saccade or a head jerk is no fixation.
+	bool slow = false;
+	if (ray.valid) {
+		if (have_last_ && t_ns > last_ns_)
+			slow = angle_deg(ray.dir, last_dir_) / (double(t_ns - last_ns_) * 1e-9) <=
+			       config_.saccade_deg_s;
+		have_last_ = true;
+		last_ns_ = t_ns;
+		last_dir_ = ray.dir;
+	} else {
+		have_last_ = false;
+	}
+	// Whole nanoseconds: a window of N frame periods ends on frame N, no drift.
+	const std::int64_t elapsed = t_ns - target_start_ns_;
+	const std::int64_t settle = std::llround(config_.settle_s * 1e9);
+	if (elapsed < settle)
+		return false;
+	const int index = status_.target;
+	if (elapsed < settle + std::llround(config_.collect_s * 1e9)) {
+		if (!ray.valid || !ray.fixation_ok || !slow) {
+			++status_.rejected_samples;
+			return false;
+		}
+		const std::array<double, 2> px = target_px();
+		Collected &c = collected_[index];
+		const Angles m = direction_angles(mul_transposed(ray.frame, ray.dir));
+		const Angles t = target_angles(screen_, ray, px[0], px[1]);
+		++c.n;
+		c.measured_sum.yaw += m.yaw;
+		c.measured_sum.pitch += m.pitch;
+		c.target_sum.yaw += t.yaw;
+		c.target_sum.pitch += t.pitch;
+		for (int i = 0; i < 3; ++i)
+			c.origin_sum[i] += ray.origin_mm[i];
+		c.frame = ray.frame;
+		return false;
+	}
+	if (collected_[index].n < config_.min_samples) {
+		if (retry_ < config_.max_retries) {
+			++retry_;
+			++status_.retries;
+			begin_target(index, t_ns);
+			return false;
+		}
+		std::snprintf(status_.reason, sizeof(status_.reason),
+			      "target %d: %d fixation samples after %d retries, need %d (blinks, "
+			      "saccades or no gaze)",
+			      index, collected_[index].n, retry_, config_.min_samples);
+		status_.state = CalibrationState::Failed;
+		return true;
+	}
+	if (index + 1 < status_.total) {
+		begin_target(index + 1, t_ns);
+		return false;
+	}
+	return finish();
+}
+
+bool Calibrator::finish()
+{
+	std::array<Angles, kMaxCalibrationTargets + kMaxValidationTargets> measured, target;
+	std::array<Vec3, kMaxCalibrationTargets + kMaxValidationTargets> origin;
+	for (int i = 0; i < status_.total; ++i) {
+		const Collected &c = collected_[i];
+		measured[i] = { c.measured_sum.yaw / c.n, c.measured_sum.pitch / c.n };
+		target[i] = { c.target_sum.yaw / c.n, c.target_sum.pitch / c.n };
+		origin[i] = { c.origin_sum[0] / c.n, c.origin_sum[1] / c.n, c.origin_sum[2] / c.n };
+	}
+	std::string error;
+	PointerFit fit;
+	if (!fit_affine(measured.data(), target.data(), config_.targets, fit, error)) {
+		fail(error.c_str());
+		return true;
+	}
+	fit.source = source_;
+	if (config_.validation_targets > 0) {
+		double deg = 0.0, px = 0.0;
+		for (int v = 0; v < config_.validation_targets; ++v) {
+			const int i = config_.targets + v;
+			const Angles c = apply_fit(fit, measured[i]);
+			deg += angle_deg(angles_direction(c), angles_direction(target[i]));
+			const ScreenPoint p = corrected_point(screen_, fit, origin[i], collected_[i].frame,
+							      measured[i]);
+			const std::array<double, 2> t = validation_target(config_, v);
+			px += p.hit ? std::hypot(p.x_px - t[0] * screen_.width_px,
+						 p.y_px - t[1] * screen_.height_px)
+				    : 1e6;
+		}
+		fit.validation_deg = deg / config_.validation_targets;
+		fit.validation_px = px / config_.validation_targets;
+	}
+	fit_ = fit;
+	status_.state = CalibrationState::Done;
+	status_.fit_rms_deg = fit.fit_rms_deg;
+	status_.validation_deg = fit.validation_deg;
+	status_.validation_px = fit.validation_px;
+	status_.good = (fit.validation_deg >= 0.0 ? fit.validation_deg : fit.fit_rms_deg) <=
+		       config_.good_deg;
+	return true;
+}
+
+void Pointer::configure(const PointerConfig &config, const ScreenGeometry &screen)
+{
+	config_ = config;
+	screen_ = screen;
+	filter_x_.configure(config.filter);
+	filter_y_.configure(config.filter);
+	have_output_ = false;
+	dwell_armed_ = false;
+}
+
+bool Pointer::map(const PointerRay &ray, ScreenPoint &point) const
+{
+	if (!ray.valid)
+		return false;
+	const Angles m = direction_angles(mul_transposed(ray.frame, ray.dir));
+	point = corrected_point(screen_, fit_, ray.origin_mm, ray.frame, m);
+	return point.hit;
+}
+
+void Pointer::update(const FrameResult &result, const std::array<double, 2> *calibration_px,
+		     PointerResult &out)
+{
+	out = PointerResult();
+	out.calibrated = fit_.valid;
+	const std::int64_t t_ns = result.t_ns;
+
+	const PointerRay joy = pointer_ray(result, config_.joystick_source);
+	if (joy.valid) {
+		const Angles a = direction_angles(joy.dir);
+		auto axis = [&](double deg) {
+			const double beyond = std::max(0.0, std::fabs(deg) - config_.joystick_dead_zone_deg);
+			return std::clamp(std::copysign(beyond * config_.joystick_gain, deg), -1.0, 1.0);
+		};
+		// Yaw > 0 looks (or turns) towards the image's right, the user's left.
+		out.joystick_valid = true;
+		out.joystick_x = axis(-a.yaw / kDeg);
+		out.joystick_y = axis(a.pitch / kDeg);
+	}
+
+	if (calibration_px) {
+		// The host cursor shows the target; the filter starts afresh after.
+		out.valid = true;
+		out.calibrating = true;
+		out.x_px = (*calibration_px)[0];
+		out.y_px = (*calibration_px)[1];
+		out.x = std::clamp(out.x_px / screen_.width_px, 0.0, 1.0);
+		out.y = std::clamp(out.y_px / screen_.height_px, 0.0, 1.0);
+		out.on_screen = true;
+		filter_x_.reset();
+		filter_y_.reset();
+		have_output_ = false;
+		dwell_armed_ = false;
+		return;
+	}
+	const PointerRay ray = pointer_ray(result, config_.source);
+	ScreenPoint point;
+	if (!map(ray, point)) {
+		dwell_armed_ = false;
+		return;
+	}
+	const double t_s = double(t_ns) * 1e-9;
+	const double fx = filter_x_.filter(point.x_px, t_s);
+	const double fy = filter_y_.filter(point.y_px, t_s);
+	if (!have_output_ || std::hypot(fx - out_x_, fy - out_y_) > config_.dead_zone_px) {
+		out_x_ = fx;
+		out_y_ = fy;
+		have_output_ = true;
+	}
+	out.valid = true;
+	out.on_screen = point.inside;
+	out.x_px = out_x_;
+	out.y_px = out_y_;
+	out.x = std::clamp(out_x_ / screen_.width_px, 0.0, 1.0);
+	out.y = std::clamp(out_y_ / screen_.height_px, 0.0, 1.0);
+
+	if (config_.dwell_s > 0.0) {
+		if (!dwell_armed_ ||
+		    std::hypot(out_x_ - dwell_x_, out_y_ - dwell_y_) > config_.dwell_radius_px) {
+			dwell_armed_ = true;
+			dwell_clicked_ = false;
+			dwell_x_ = out_x_;
+			dwell_y_ = out_y_;
+			dwell_start_ns_ = t_ns;
+		} else if (!dwell_clicked_ &&
+			   double(t_ns - dwell_start_ns_) * 1e-9 >= config_.dwell_s) {
+			// One click per dwell: the pointer must leave the radius to re-arm.
+			dwell_clicked_ = true;
+			click_end_ns_ = t_ns + std::int64_t(config_.click_s * 1e9);
+		}
+		out.dwell = dwell_clicked_ ? 1.0
+					   : std::min(1.0, double(t_ns - dwell_start_ns_) * 1e-9 /
+								   config_.dwell_s);
+		out.dwell_click = dwell_clicked_ && t_ns < click_end_ns_;
+	}
+}
+
+} // namespace gazed::algo

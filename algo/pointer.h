@@ -1,0 +1,190 @@
+// The gaze (or head) pointer of issue 5: a 3D ray from the head model to a
+// point on the screen (algo/screen_geometry.h), corrected by a least-squares
+// calibration fitted on fixations of known targets (paper section 7.4),
+// smoothed by a One Euro filter, with an optional dead zone, dwell click and
+// joystick axes. Pure computation; time comes from FrameResult::t_ns. The
+// file format and the procedure are in docs/POINTER.md.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "algo/frame_result.h"
+#include "algo/one_euro_filter.h"
+#include "algo/pointer_result.h"
+#include "algo/screen_geometry.h"
+
+namespace gazed::algo {
+
+enum class PointerSource : std::uint8_t {
+	Gaze,   // the eyes' ray from the eyeball midpoint
+	Head,   // the head's forward axis (-z of the head model) from its origin
+};
+const char *pointer_source_name(PointerSource source);
+bool parse_pointer_source(std::string_view text, PointerSource &source);
+
+// Direction angles as GazeResult has them: yaw = atan2(x, -z), pitch = asin(y).
+struct Angles {
+	double yaw = 0.0;     // rad
+	double pitch = 0.0;   // rad
+};
+Angles direction_angles(const std::array<double, 3> &unit);
+std::array<double, 3> angles_direction(const Angles &angles);
+
+// The affine correction: corrected = A * (yaw, pitch, 1) in the fit frame,
+// which is the head frame for the gaze source (so head rotation after the
+// calibration is carried by the 3D model) and the camera frame for the head
+// source (the head's own axis does not move in its own frame).
+struct PointerFit {
+	bool valid = false;
+	PointerSource source = PointerSource::Gaze;
+	std::array<double, 3> yaw{ 0.0, 1.0, 0.0 };     // c0 + c1 yaw + c2 pitch (rad)
+	std::array<double, 3> pitch{ 0.0, 0.0, 1.0 };
+	int targets = 0;                  // fixations it was fitted on
+	double fit_rms_deg = 0.0;         // on those fixations
+	double validation_deg = -1.0;     // mean on the validation fixations, -1: none
+	double validation_px = -1.0;
+};
+
+Angles apply_fit(const PointerFit &fit, const Angles &measured);
+
+// Least squares of target = A * (measured, 1) over n pairs. False with error
+// when n < 3 or the measured angles are collinear (no 2D spread).
+bool fit_affine(const Angles *measured, const Angles *target, int n, PointerFit &fit,
+		std::string &error);
+
+// Calibration file text (docs/POINTER.md). parse: false with error
+// "line N: what" (the caller prefixes the file name).
+std::string format_pointer_fit(const PointerFit &fit);
+bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &error);
+
+// One frame's pointer ray: origin (camera mm), direction, the rotation of
+// the fit frame and whether the eyes allow a fixation sample.
+struct PointerRay {
+	bool valid = false;
+	bool fixation_ok = false;          // eyes open, gaze measured (not held)
+	std::array<double, 3> origin_mm{};
+	std::array<double, 3> dir{};       // camera coordinates, unit
+	std::array<double, 9> frame{};     // camera_from_fit-frame, row-major
+};
+PointerRay pointer_ray(const FrameResult &result, PointerSource source);
+
+inline constexpr int kMaxCalibrationTargets = 9;
+inline constexpr int kMaxValidationTargets = 4;
+
+struct CalibrationConfig {
+	int targets = 5;                   // 5..9: centre, corners, edge middles
+	int validation_targets = 4;        // 0..4, checked after the fit
+	double margin = 0.1;               // target inset, fraction of the screen
+	double settle_s = 0.6;             // after the cursor jumps: the saccade
+	double collect_s = 0.8;            // fixation samples are taken here
+	int min_samples = 8;               // per target, else retried
+	int max_retries = 1;               // per target, then the calibration fails
+	double saccade_deg_s = 30.0;       // faster samples are no fixation
+	double good_deg = 3.0;             // validation error for quality "good"
+};
+
+// Target i of the layout, normalised 0..1 screen position; validation
+// targets sit between the calibration targets.
+std::array<double, 2> calibration_target(const CalibrationConfig &config, int index);
+std::array<double, 2> validation_target(const CalibrationConfig &config, int index);
+
+enum class CalibrationState : std::uint8_t { Idle, Running, Done, Failed };
+
+struct CalibrationStatus {
+	CalibrationState state = CalibrationState::Idle;
+	int target = -1;                   // current: 0.. calibration, then validation
+	int total = 0;                     // calibration + validation targets
+	int retries = 0;
+	int rejected_samples = 0;          // blink, held gaze or saccade
+	double fit_rms_deg = 0.0;
+	double validation_deg = -1.0;
+	double validation_px = -1.0;
+	bool good = false;                 // validated and validation_deg <= good_deg
+	char reason[120] = {};             // why it failed
+};
+
+// The procedure: per target a settle time, then a collection window of
+// fixation samples (rejecting closed eyes, held gaze, saccades), retry or
+// fail, fit, validate. Fixed capacity: no allocation per frame.
+class Calibrator {
+public:
+	void configure(const CalibrationConfig &config, const ScreenGeometry &screen,
+		       PointerSource source);
+	void start(std::int64_t t_ns);
+	void cancel();
+	bool running() const { return status_.state == CalibrationState::Running; }
+	// One frame; returns true on the frame the calibration ends (Done or Failed).
+	bool update(std::int64_t t_ns, const PointerRay &ray);
+	// The screen pixel the user should look at now (valid while running).
+	std::array<double, 2> target_px() const;
+	const CalibrationStatus &status() const { return status_; }
+	const PointerFit &fit() const { return fit_; }
+
+private:
+	struct Collected {
+		int n = 0;
+		Angles measured_sum;
+		Angles target_sum;
+		std::array<double, 3> origin_sum{};
+		std::array<double, 9> frame{};
+	};
+	void begin_target(int index, std::int64_t t_ns);
+	void fail(const char *why);
+	bool finish();
+
+	CalibrationConfig config_;
+	ScreenGeometry screen_;
+	PointerSource source_ = PointerSource::Gaze;
+	CalibrationStatus status_;
+	PointerFit fit_;
+	std::int64_t target_start_ns_ = 0;
+	int retry_ = 0;
+	bool have_last_ = false;
+	std::int64_t last_ns_ = 0;
+	std::array<double, 3> last_dir_{};
+	std::array<Collected, kMaxCalibrationTargets + kMaxValidationTargets> collected_{};
+};
+
+struct PointerConfig {
+	PointerSource source = PointerSource::Gaze;
+	OneEuroConfig filter{ 0.8, 0.005, 1.0 };   // over screen px
+	double dead_zone_px = 0.0;         // the output holds until the point leaves this
+	double dwell_s = 0.0;              // 0: no dwell click
+	double dwell_radius_px = 50.0;
+	double click_s = 0.1;              // the dwell click's button pulse
+	// Joystick: angle (deg) beyond the dead zone times gain, clamped -1..1;
+	// x > 0 is the user's right, y > 0 down.
+	PointerSource joystick_source = PointerSource::Head;
+	double joystick_gain = 0.05;       // per degree: full scale at 20 deg
+	double joystick_dead_zone_deg = 2.0;
+};
+
+class Pointer {
+public:
+	void configure(const PointerConfig &config, const ScreenGeometry &screen);
+	void set_fit(const PointerFit &fit) { fit_ = fit; }
+	const PointerFit &fit() const { return fit_; }
+	// The corrected ray's screen point (unsmoothed); false without a ray.
+	bool map(const PointerRay &ray, ScreenPoint &point) const;
+	// Fills out from result; while calibrating the caller passes the target.
+	void update(const FrameResult &result, const std::array<double, 2> *calibration_px,
+		    PointerResult &out);
+
+private:
+	PointerConfig config_;
+	ScreenGeometry screen_;
+	PointerFit fit_;
+	OneEuroFilter filter_x_, filter_y_;
+	bool have_output_ = false;
+	double out_x_ = 0.0, out_y_ = 0.0;
+	bool dwell_armed_ = false;
+	double dwell_x_ = 0.0, dwell_y_ = 0.0;
+	std::int64_t dwell_start_ns_ = 0;
+	std::int64_t click_end_ns_ = 0;
+	bool dwell_clicked_ = false;
+};
+
+} // namespace gazed::algo

@@ -1,0 +1,160 @@
+#include "daemon/pointer_output.h"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "daemon/log.h"
+
+namespace gazed::daemon {
+
+bool PointerOutput::load_fit(const std::string &path, algo::PointerFit &fit, std::string &error)
+{
+	std::ifstream file(path, std::ios::binary);
+	if (!file) {
+		error = path + ": cannot open pointer calibration file";
+		return false;
+	}
+	std::ostringstream text;
+	text << file.rdbuf();
+	if (file.bad()) {
+		error = path + ": cannot read pointer calibration file";
+		return false;
+	}
+	if (!algo::parse_pointer_fit(text.str(), fit, error)) {
+		error = path + ": " + error;
+		return false;
+	}
+	return true;
+}
+
+bool PointerOutput::save_fit(const std::string &path, const algo::PointerFit &fit,
+			     std::string &error)
+{
+	// Written beside and renamed: a crash never leaves half a calibration.
+	const std::string temp = path + ".tmp";
+	{
+		std::ofstream file(temp, std::ios::binary | std::ios::trunc);
+		if (!file) {
+			error = temp + ": cannot create pointer calibration file";
+			return false;
+		}
+		file << algo::format_pointer_fit(fit);
+		file.flush();
+		if (!file) {
+			error = temp + ": cannot write pointer calibration file";
+			return false;
+		}
+	}
+	if (std::rename(temp.c_str(), path.c_str()) != 0) {
+		error = path + ": cannot replace pointer calibration file";
+		std::remove(temp.c_str());
+		return false;
+	}
+	return true;
+}
+
+bool PointerOutput::configure(const PointerSettings &settings, const algo::ScreenGeometry &screen,
+			      std::string &error)
+{
+	settings_ = settings;
+	pointer_.configure(settings.pointer, screen);
+	calibrator_.configure(settings.calibration, screen, settings.pointer.source);
+	has_field_ = !settings.calibrate_field.empty();
+	if (has_field_ && !parse_result_field(settings.calibrate_field, field_)) {
+		error = "key 'pointer.calibrate_field': names no result field: \"" +
+			settings.calibrate_field + "\"";
+		return false;
+	}
+	if (!settings.enabled || settings.calibration_file.empty())
+		return true;
+	std::ifstream probe(settings.calibration_file);
+	if (!probe) {
+		GAZED_LOG_INFO("pointer: no calibration in %s yet; uncalibrated until one runs",
+			       settings.calibration_file.c_str());
+		return true;
+	}
+	algo::PointerFit fit;
+	std::string why;
+	if (!load_fit(settings.calibration_file, fit, why)) {
+		GAZED_LOG_ERROR("pointer: %s; running uncalibrated", why.c_str());
+		return true;
+	}
+	if (fit.source != settings.pointer.source) {
+		GAZED_LOG_WARN("pointer: %s holds a %s calibration, pointer.source is %s; "
+			       "running uncalibrated",
+			       settings.calibration_file.c_str(), algo::pointer_source_name(fit.source),
+			       algo::pointer_source_name(settings.pointer.source));
+		return true;
+	}
+	pointer_.set_fit(fit);
+	GAZED_LOG_INFO("pointer: calibration %s loaded (%d targets, fit %.2f deg, validation "
+		       "%.2f deg / %.1f px)",
+		       settings.calibration_file.c_str(), fit.targets, fit.fit_rms_deg,
+		       fit.validation_deg, fit.validation_px);
+	return true;
+}
+
+void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_presses)
+{
+	if (!settings_.enabled)
+		return;
+	bool start = start_requested_ || (first_frame_ && settings_.calibrate_on_start);
+	first_frame_ = false;
+	start_requested_ = false;
+	if (has_field_) {
+		bool valid = false;
+		const bool on = result_field_value(result, field_, valid) >= 0.5 && valid;
+		start = start || (on && !field_was_on_);
+		field_was_on_ = on;
+	}
+	if (settings_.calibrate_on_button && button_presses > button_presses_)
+		start = true;
+	button_presses_ = button_presses;
+	if (start && !calibrator_.running()) {
+		calibrator_.start(result.t_ns);
+		GAZED_LOG_INFO("pointer: calibration started (%d + %d targets)",
+			       calibrator_.status().total - settings_.calibration.validation_targets,
+			       settings_.calibration.validation_targets);
+	}
+
+	if (calibrator_.running() &&
+	    calibrator_.update(result.t_ns, algo::pointer_ray(result, settings_.pointer.source))) {
+		const algo::CalibrationStatus &s = calibrator_.status();
+		++calibrations_;
+		if (s.state == algo::CalibrationState::Done) {
+			pointer_.set_fit(calibrator_.fit());
+			GAZED_LOG_INFO("pointer: calibration done: fit %.2f deg RMS, validation %.2f deg "
+				       "/ %.1f px, %s (%d retries, %d samples rejected)",
+				       s.fit_rms_deg, s.validation_deg, s.validation_px,
+				       s.good ? "good" : "poor", s.retries, s.rejected_samples);
+			std::string error;
+			if (!settings_.calibration_file.empty() &&
+			    !save_fit(settings_.calibration_file, calibrator_.fit(), error))
+				GAZED_LOG_ERROR("pointer: %s", error.c_str());
+		} else {
+			++failures_;
+			GAZED_LOG_WARN("pointer: calibration failed: %s; keeping the previous mapping",
+				       s.reason);
+		}
+	}
+	std::array<double, 2> target;
+	const bool calibrating = calibrator_.running();
+	if (calibrating)
+		target = calibrator_.target_px();
+	pointer_.update(result, calibrating ? &target : nullptr, result.pointer);
+	if (calibrating)
+		result.pointer.target = calibrator_.status().target;
+}
+
+std::string PointerOutput::summary() const
+{
+	char text[200];
+	const algo::PointerFit &f = pointer_.fit();
+	std::snprintf(text, sizeof(text), "pointer: %s, %d calibrations (%d failed), %s", 
+		      algo::pointer_source_name(settings_.pointer.source), calibrations_, failures_,
+		      f.valid ? "calibrated" : "uncalibrated");
+	return text;
+}
+
+} // namespace gazed::daemon

@@ -1,0 +1,53 @@
+// The daemon side of the pointer (algo/pointer.h): loads and saves the
+// calibration file, starts calibrations (start_calibration() for the control
+// socket, a result field's rising edge, the GPIO button, calibrate_on_start)
+// and fills FrameResult::pointer each frame, after the processor and before
+// the HID and GPIO sinks read it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "algo/pointer.h"
+#include "daemon/pointer_config.h"
+#include "daemon/result_fields.h"
+
+namespace gazed::daemon {
+
+class PointerOutput {
+public:
+	// Loads settings.calibration_file when it exists. A file that cannot be
+	// read or parsed is logged (file and line) and the pointer runs
+	// uncalibrated: configure() fails only on a bad calibrate_field.
+	bool configure(const PointerSettings &settings, const algo::ScreenGeometry &screen,
+		       std::string &error);
+	bool enabled() const { return settings_.enabled; }
+	// Asks for a calibration; it starts on the next frame. Thread-safe only
+	// from the frame loop's thread (the control socket hands it over there).
+	void start_calibration() { start_requested_ = true; }
+	void cancel_calibration() { calibrator_.cancel(); }
+	// button_presses: the GPIO button's press count (GpioStats), or 0.
+	void update(algo::FrameResult &result, std::uint64_t button_presses);
+	const algo::CalibrationStatus &calibration_status() const { return calibrator_.status(); }
+	const algo::PointerFit &fit() const { return pointer_.fit(); }
+	std::string summary() const;
+
+	// The calibration file: read (false with "FILE: line N: what") and write.
+	static bool load_fit(const std::string &path, algo::PointerFit &fit, std::string &error);
+	static bool save_fit(const std::string &path, const algo::PointerFit &fit, std::string &error);
+
+private:
+	PointerSettings settings_;
+	algo::Pointer pointer_;
+	algo::Calibrator calibrator_;
+	bool start_requested_ = false;
+	bool has_field_ = false;
+	ResultField field_ = ResultField::FacePresent;
+	bool field_was_on_ = false;
+	std::uint64_t button_presses_ = 0;
+	bool first_frame_ = true;
+	int calibrations_ = 0;
+	int failures_ = 0;
+};
+
+} // namespace gazed::daemon

@@ -1,0 +1,253 @@
+// Pointer scenario (issue 5): a gazed-make-sequence recording whose head and
+// gaze follow the calibration procedure's targets at its timing, then test
+// fixations; the real gazed runs it with calibrate_on_start and this checks
+// the calibration residual it reports, the pointer's accuracy on the test
+// fixations, its jitter during fixations and its lag after target changes.
+//
+//   pointer_scenario make DIR            write DIR/pointer.gzrec (+ truth)
+//   pointer_scenario run DIR head|gaze   run gazed on it and check
+//
+// Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
+// model). Every figure is printed.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "algo/pointer.h"
+#include "algo/screen_geometry.h"
+#include "tests/support/run_command.h"
+
+using namespace gazed;
+
+namespace {
+
+const char *kPhoto = "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg";
+
+// The procedure's timing (config below) and the scripted user's.
+constexpr double kSettle = 0.6, kCollect = 0.8;      // per calibration target
+constexpr double kHeadRamp = 0.25;                   // head turn to a new target
+constexpr double kTestHold = 1.5;                    // per test fixation
+constexpr int kTargets = 5, kValidation = 4;
+// The user's head-pointer gain: head offset (deg) per screen fraction. Not
+// the geometric one: the calibration has to find it.
+constexpr double kYawPerScreen = -28.0, kPitchPerScreen = 18.0;
+
+const std::vector<std::array<double, 2>> kTests = {
+	{ 0.25, 0.5 }, { 0.75, 0.5 }, { 0.5, 0.2 }, { 0.5, 0.8 }, { 0.2, 0.25 }, { 0.8, 0.75 },
+};
+
+algo::ScreenGeometry screen() { return algo::ScreenGeometry(); }
+
+algo::CalibrationConfig calibration()
+{
+	algo::CalibrationConfig c;
+	c.targets = kTargets;
+	c.validation_targets = kValidation;
+	return c;
+}
+
+// One step of the script: look (eyes) at a screen fraction and point the head there.
+std::string move_to(const std::array<double, 2> &f, double hold)
+{
+	const algo::ScreenGeometry s = screen();
+	const auto p = algo::screen_pixel_to_camera(s, f[0] * s.width_px, f[1] * s.height_px);
+	char text[300];
+	std::snprintf(text, sizeof(text),
+		      "saccade x=%.1f y=%.1f z=%.1f dur=0.05\nhead yaw=%.2f pitch=%.2f dur=%.2f\n"
+		      "fixate dur=%.3f\n",
+		      p[0], p[1], p[2], kYawPerScreen * (f[0] - 0.5), kPitchPerScreen * (f[1] - 0.5),
+		      kHeadRamp, hold - 0.05 - kHeadRamp);
+	return text;
+}
+
+int make(const std::string &dir)
+{
+	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
+	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool)) {
+		std::printf("skipped: %s or %s missing\n", kPhoto, tool.c_str());
+		return 77;
+	}
+	std::filesystem::create_directories(dir);
+	std::string script = "fps 30\nsize 640 480\nseed 5\n";
+	const algo::CalibrationConfig c = calibration();
+	for (int i = 0; i < kTargets; ++i)
+		script += move_to(algo::calibration_target(c, i), kSettle + kCollect);
+	for (int i = 0; i < kValidation; ++i)
+		script += move_to(algo::validation_target(c, i), kSettle + kCollect);
+	for (const auto &t : kTests)
+		script += move_to(t, kTestHold);
+	std::ofstream(dir + "/pointer.script") << script;
+	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + tool + " --photo " + kPhoto +
+				" --out " + dir + "/pointer.gzrec --script " + dir + "/pointer.script";
+	const test::CommandResult r = test::run_command(cmd);
+	std::printf("%s\n%s%s", cmd.c_str(), r.out.c_str(), r.err.c_str());
+	return r.exit_code == 0 ? 0 : 1;
+}
+
+bool number_after(const std::string &line, const std::string &key, double &value)
+{
+	const std::size_t p = line.find("\"" + key + "\":");
+	if (p == std::string::npos)
+		return false;
+	value = std::strtod(line.c_str() + p + key.size() + 3, nullptr);
+	return true;
+}
+
+struct Sample {
+	double t = 0.0;
+	bool valid = false, calibrating = false, calibrated = false;
+	double x = 0.0, y = 0.0;
+};
+
+int check(bool ok, const char *what, double value, double limit, const char *unit)
+{
+	std::printf("%-46s %8.2f %-4s limit %7.2f  %s\n", what, value, unit, limit,
+		    ok ? "ok" : "MISSED");
+	return ok ? 0 : 1;
+}
+
+int run(const std::string &dir, const std::string &source)
+{
+	const std::string rec = dir + "/pointer.gzrec";
+	if (!std::filesystem::exists(rec)) {
+		std::printf("skipped: %s missing (the make step was skipped)\n", rec.c_str());
+		return 77;
+	}
+	const std::string out = dir + "/" + source;
+	std::filesystem::create_directories(out);
+	std::filesystem::remove(out + "/calibration.txt");
+	std::ofstream(out + "/gazed.toml")
+		<< "[pointer]\nenabled = true\nsource = \"" << source
+		<< "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
+		<< "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
+		<< kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
+		<< int(kCollect * 1000) << "\n";
+	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
+				"/gazed.toml --camera replay:" + rec + " --results " + out +
+				"/results.jsonl";
+	const test::CommandResult r = test::run_command(cmd);
+	std::printf("%s: exit %d\n", cmd.c_str(), r.exit_code);
+	for (std::size_t p = 0; (p = r.err.find("pointer:", p)) != std::string::npos; ++p)
+		std::printf("  %s\n", r.err.substr(p, r.err.find('\n', p) - p).c_str());
+	if (r.exit_code != 0) {
+		std::printf("%s", r.err.c_str());
+		return 1;
+	}
+	algo::PointerFit fit;
+	std::string error;
+	if (!algo::parse_pointer_fit(test::read_file(out + "/calibration.txt"), fit, error)) {
+		std::printf("FAIL: no calibration saved: %s/calibration.txt: %s\n", out.c_str(),
+			    error.c_str());
+		return 1;
+	}
+
+	std::vector<Sample> samples;
+	std::ifstream in(out + "/results.jsonl");
+	for (std::string line; std::getline(in, line);) {
+		Sample s;
+		double t_ns = 0.0;
+		number_after(line, "t_ns", t_ns);
+		s.t = t_ns * 1e-9;
+		const std::size_t p = line.find("\"pointer\":{");
+		if (p != std::string::npos) {
+			const std::string obj = line.substr(p);
+			s.valid = obj.find("\"valid\":true") != std::string::npos;
+			s.calibrating = obj.find("\"calibrating\":true") != std::string::npos;
+			s.calibrated = obj.find("\"calibrated\":true") != std::string::npos;
+			number_after(obj, "x_px", s.x);
+			number_after(obj, "y_px", s.y);
+		}
+		samples.push_back(s);
+	}
+	const double test_start = (kTargets + kValidation) * (kSettle + kCollect);
+	const algo::ScreenGeometry s = screen();
+
+	// Per test fixation: accuracy and jitter over its still part (the last
+	// 0.8 s), lag = time from the end of the head ramp (the target reached)
+	// until the pointer is within kNear px of that still part's mean.
+	constexpr double kNear = 50.0;
+	double err_sum = 0.0, err_max = 0.0, jitter_sq = 0.0, lag_max = 0.0, lag_sum = 0.0;
+	int jitter_n = 0, fixations = 0, uncalibrated = 0;
+	for (std::size_t k = 0; k < kTests.size(); ++k) {
+		const double t0 = test_start + k * kTestHold;
+		const double still = t0 + kTestHold - 0.8, end = t0 + kTestHold;
+		double mx = 0.0, my = 0.0;
+		int n = 0;
+		for (const Sample &p : samples)
+			if (p.t >= still && p.t < end && p.valid) {
+				mx += p.x;
+				my += p.y;
+				++n;
+				uncalibrated += !p.calibrated;
+			}
+		if (n < 10) {
+			std::printf("FAIL: test fixation %zu: %d pointer samples\n", k, n);
+			return 1;
+		}
+		mx /= n;
+		my /= n;
+		for (const Sample &p : samples)
+			if (p.t >= still && p.t < end && p.valid) {
+				jitter_sq += (p.x - mx) * (p.x - mx) + (p.y - my) * (p.y - my);
+				++jitter_n;
+			}
+		const double err = std::hypot(mx - kTests[k][0] * s.width_px,
+					      my - kTests[k][1] * s.height_px);
+		double lag = kTestHold;
+		const double reached = t0 + 0.05 + kHeadRamp;
+		for (const Sample &p : samples)
+			if (p.t >= t0 && p.t < end && p.valid && std::hypot(p.x - mx, p.y - my) < kNear) {
+				lag = p.t - reached;
+				break;
+			}
+		std::printf("test %zu at (%4.0f,%4.0f) px: pointer (%6.1f,%6.1f), error %6.1f px, "
+			    "lag %4.0f ms\n", k, kTests[k][0] * s.width_px, kTests[k][1] * s.height_px,
+			    mx, my, err, lag * 1000.0);
+		err_sum += err;
+		err_max = std::max(err_max, err);
+		lag_sum += lag;
+		lag_max = std::max(lag_max, lag);
+		++fixations;
+	}
+	const double jitter = std::sqrt(jitter_sq / jitter_n);
+	const double px_per_deg = s.width_px / s.width_mm * 600.0 * M_PI / 180.0;
+	std::printf("source %s: calibration fit %.2f deg RMS, validation %.2f deg / %.1f px "
+		    "(about %.0f px per degree at 600 mm)\n", source.c_str(), fit.fit_rms_deg,
+		    fit.validation_deg, fit.validation_px, px_per_deg);
+	// Limits: an on-screen AAC key is ~150 px (4 deg) wide; a usable pointer
+	// lands well inside one (accuracy, validation), holds still to a few px
+	// on a fixation (jitter) and arrives within a few frames of the target
+	// (lag: the filter and the 30 fps pipeline, not the user's head ramp).
+	int failed = 0;
+	failed += check(uncalibrated == 0, "test samples without the calibration", uncalibrated, 0, "");
+	failed += check(fit.validation_deg <= 2.0, "calibration validation error (deg)",
+			fit.validation_deg, 2.0, "deg");
+	failed += check(fit.validation_px <= 75.0, "calibration validation error (px)",
+			fit.validation_px, 75.0, "px");
+	failed += check(err_sum / fixations <= 60.0, "test fixation error, mean", err_sum / fixations,
+			60.0, "px");
+	failed += check(err_max <= 100.0, "test fixation error, max", err_max, 100.0, "px");
+	failed += check(jitter <= 8.0, "pointer jitter during fixations (RMS)", jitter, 8.0, "px");
+	failed += check(lag_max <= 0.25, "lag after a target change, max (s)", lag_max, 0.25, "s");
+	std::printf("lag mean %.0f ms (to within %.0f px of the fixation's mean)\n",
+		    lag_sum / fixations * 1000.0, kNear);
+	return failed ? 1 : 0;
+}
+
+} // namespace
+
+int main(int argc, char **argv)
+{
+	const std::string mode = argc > 1 ? argv[1] : "";
+	if (mode == "make" && argc == 3)
+		return make(argv[2]);
+	if (mode == "run" && argc == 4 && (std::string(argv[3]) == "head" || std::string(argv[3]) == "gaze"))
+		return run(argv[2], argv[3]);
+	std::fprintf(stderr, "usage: pointer_scenario make DIR | run DIR head|gaze\n");
+	return 2;
+}

@@ -1,0 +1,22 @@
+# Pointer scenarios (label "scenario"): a gazed-make-sequence recording that
+# follows the calibration procedure, then the real gazed on it with
+# calibrate_on_start, once as a head pointer and once as a gaze pointer.
+if(TARGET gazed AND TARGET gazed-make-sequence)
+  add_executable(pointer_scenario ${CMAKE_CURRENT_SOURCE_DIR}/scenario/pointer_scenario.cpp)
+  target_link_libraries(pointer_scenario PRIVATE gazed_algo)
+  target_include_directories(pointer_scenario PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(pointer_scenario PRIVATE
+    GAZED_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    GAZED_TOOL_EMULATOR="${GAZED_TOOL_EMULATOR}"
+    GAZED_BIN="$<TARGET_FILE:gazed>")
+  add_dependencies(pointer_scenario gazed gazed-make-sequence)
+  set(pointer_scenario_dir ${PROJECT_BINARY_DIR}/pointer_scenario)
+  add_test(NAME pointer_scenario_sequence COMMAND pointer_scenario make ${pointer_scenario_dir})
+  set_tests_properties(pointer_scenario_sequence PROPERTIES LABELS scenario
+    FIXTURES_SETUP pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  foreach(source head gaze)
+    add_test(NAME pointer_scenario_${source} COMMAND pointer_scenario run ${pointer_scenario_dir} ${source})
+    set_tests_properties(pointer_scenario_${source} PROPERTIES LABELS scenario
+      FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  endforeach()
+endif()

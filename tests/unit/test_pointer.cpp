@@ -1,0 +1,422 @@
+// The pointer (algo/pointer.h): the affine fit, the calibration procedure,
+// the One Euro filter, the dead zone and dwell click, the calibration file.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "algo/one_euro_filter.h"
+#include "algo/pointer.h"
+#include "daemon/pointer_output.h"
+
+using namespace gazed::algo;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+std::array<double, 9> rotation_yaw_pitch(double yaw_deg, double pitch_deg)
+{
+	// camera_from_head: yaw about y, then pitch about x (any rotation will do).
+	const double cy = std::cos(yaw_deg * kDeg), sy = std::sin(yaw_deg * kDeg);
+	const double cp = std::cos(pitch_deg * kDeg), sp = std::sin(pitch_deg * kDeg);
+	// Ry * Rx
+	return { cy, sy * sp, sy * cp, 0, cp, -sp, -sy, cy * sp, cy * cp };
+}
+
+std::array<double, 3> mul(const std::array<double, 9> &m, const std::array<double, 3> &v)
+{
+	return { m[0] * v[0] + m[1] * v[1] + m[2] * v[2], m[3] * v[0] + m[4] * v[1] + m[5] * v[2],
+		 m[6] * v[0] + m[7] * v[1] + m[8] * v[2] };
+}
+
+std::array<double, 3> mul_t(const std::array<double, 9> &m, const std::array<double, 3> &v)
+{
+	return { m[0] * v[0] + m[3] * v[1] + m[6] * v[2], m[1] * v[0] + m[4] * v[1] + m[7] * v[2],
+		 m[2] * v[0] + m[5] * v[1] + m[8] * v[2] };
+}
+
+// The "eye tracker" under test: the true head-frame gaze angles, distorted
+// by the inverse of this map, are what it measures.
+PointerFit known_map()
+{
+	PointerFit f;
+	f.valid = true;
+	f.yaw = { 0.03, 1.15, 0.06 };
+	f.pitch = { -0.05, -0.04, 0.85 };
+	return f;
+}
+
+Angles distort(const Angles &truth)
+{
+	// Inverse of known_map(): solve the 2x2 system.
+	const PointerFit f = known_map();
+	const double a = f.yaw[1], b = f.yaw[2], c = f.pitch[1], d = f.pitch[2];
+	const double u = truth.yaw - f.yaw[0], v = truth.pitch - f.pitch[0];
+	const double det = a * d - b * c;
+	return { (d * u - b * v) / det, (-c * u + a * v) / det };
+}
+
+// A simulated user: head at origin_mm with rotation R, looking at a screen
+// pixel, measured with the distortion above plus noise.
+struct User {
+	ScreenGeometry screen;
+	std::array<double, 3> eyes_mm{ 20.0, 10.0, 600.0 };
+	double head_yaw = 8.0, head_pitch = -5.0;
+	double noise_deg = 0.0;
+	bool closed = false;
+	std::mt19937 rng{ 7 };
+
+	FrameResult frame(std::int64_t t_ns, double x_px, double y_px)
+	{
+		FrameResult r;
+		r.t_ns = t_ns;
+		r.face = true;
+		r.head.valid = true;
+		r.head.rotation = rotation_yaw_pitch(head_yaw, head_pitch);
+		r.head.t_mm = eyes_mm;
+		for (EyeResult &e : r.eyes) {
+			e.observed = true;
+			e.valid = true;
+			e.closed = closed;
+		}
+		const auto p = screen_pixel_to_camera(screen, x_px, y_px);
+		std::array<double, 3> d{ p[0] - eyes_mm[0], p[1] - eyes_mm[1], p[2] - eyes_mm[2] };
+		const double n = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+		for (double &v : d)
+			v /= n;
+		Angles m = distort(direction_angles(mul_t(r.head.rotation, d)));
+		std::normal_distribution<double> g(0.0, noise_deg * kDeg);
+		if (noise_deg > 0.0) {
+			m.yaw += g(rng);
+			m.pitch += g(rng);
+		}
+		r.gaze.valid = true;
+		r.gaze.origin_mm = eyes_mm;
+		r.gaze.dir = mul(r.head.rotation, angles_direction(m));
+		return r;
+	}
+};
+
+constexpr std::int64_t kFrameNs = 33333333;
+
+} // namespace
+
+TEST(PointerFit, RecoversKnownAffineMapFromNoisySamples)
+{
+	std::mt19937 rng(3);
+	std::normal_distribution<double> noise(0.0, 0.3 * kDeg);
+	std::vector<Angles> measured, target;
+	for (int i = 0; i < 9; ++i) {
+		const Angles t{ (-15.0 + 15.0 * (i % 3)) * kDeg, (-8.0 + 8.0 * (i / 3)) * kDeg };
+		Angles m = distort(t);
+		m.yaw += noise(rng);
+		m.pitch += noise(rng);
+		measured.push_back(m);
+		target.push_back(t);
+	}
+	PointerFit fit;
+	std::string error;
+	ASSERT_TRUE(fit_affine(measured.data(), target.data(), 9, fit, error)) << error;
+	const PointerFit truth = known_map();
+	for (int i = 0; i < 3; ++i) {
+		EXPECT_NEAR(fit.yaw[i], truth.yaw[i], 0.03) << i;
+		EXPECT_NEAR(fit.pitch[i], truth.pitch[i], 0.03) << i;
+	}
+	// Residual: the noise (0.3 deg per axis) less the 3 fitted parameters' share.
+	EXPECT_GT(fit.fit_rms_deg, 0.1);
+	EXPECT_LT(fit.fit_rms_deg, 0.6);
+	std::printf("fit RMS residual %.3f deg (noise 0.3 deg per axis)\n", fit.fit_rms_deg);
+}
+
+TEST(PointerFit, RejectsTooFewAndCollinear)
+{
+	Angles m[5], t[5];
+	PointerFit fit;
+	std::string error;
+	EXPECT_FALSE(fit_affine(m, t, 2, fit, error));
+	EXPECT_NE(error.find("at least 3"), std::string::npos) << error;
+	for (int i = 0; i < 5; ++i) {
+		m[i] = { i * 2.0 * kDeg, 0.0 };    // only yaw moves
+		t[i] = { i * 2.0 * kDeg, i * 1.0 * kDeg };
+	}
+	EXPECT_FALSE(fit_affine(m, t, 5, fit, error));
+	EXPECT_NE(error.find("do not spread"), std::string::npos) << error;
+}
+
+namespace {
+
+// Runs a calibration with the simulated user looking at each target as it
+// appears; eyes closed on closed_target for its first closed_attempts tries.
+struct CalRun {
+	CalibrationStatus status;
+	PointerFit fit;
+	int frames = 0;
+};
+
+CalRun run_calibration(User &user, const CalibrationConfig &config, int closed_target = -1,
+		    int closed_attempts = 0, bool jitter_fast = false)
+{
+	Calibrator cal;
+	cal.configure(config, user.screen, PointerSource::Gaze);
+	cal.start(0);
+	std::int64_t t = 0;
+	CalRun run;
+	for (int f = 0; f < 30 * 60 && cal.running(); ++f, t += kFrameNs) {
+		const int target = cal.status().target;
+		const std::array<double, 2> looking = cal.target_px();
+		user.closed = target == closed_target && cal.status().retries < closed_attempts;
+		double x = looking[0], y = looking[1];
+		if (jitter_fast)
+			x += (f % 2 ? 150.0 : -150.0);
+		const FrameResult r = user.frame(t, x, y);
+		cal.update(t, pointer_ray(r, PointerSource::Gaze));
+		run.frames = f;
+	}
+	run.status = cal.status();
+	run.fit = cal.fit();
+	return run;
+}
+
+} // namespace
+
+TEST(Calibrator, ConvergesToKnownMappingAndReportsResidual)
+{
+	User user;
+	user.noise_deg = 0.5;
+	CalibrationConfig config;
+	config.targets = 9;
+	const CalRun run = run_calibration(user, config);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+	const PointerFit truth = known_map();
+	for (int i = 0; i < 3; ++i) {
+		EXPECT_NEAR(run.fit.yaw[i], truth.yaw[i], 0.03) << i;
+		EXPECT_NEAR(run.fit.pitch[i], truth.pitch[i], 0.03) << i;
+	}
+	EXPECT_LT(run.status.fit_rms_deg, 0.5);
+	ASSERT_GE(run.status.validation_deg, 0.0);
+	EXPECT_LT(run.status.validation_deg, 0.5);
+	EXPECT_LT(run.status.validation_px, 25.0);
+	EXPECT_TRUE(run.status.good);
+	std::printf("9 targets, 0.5 deg noise: fit %.3f deg RMS, validation %.3f deg / %.1f px, %d "
+		    "rejected\n",
+		    run.status.fit_rms_deg, run.status.validation_deg, run.status.validation_px,
+		    run.status.rejected_samples);
+
+	// Head movement after the calibration: the 3D model carries it.
+	Pointer pointer;
+	PointerConfig pc;
+	pointer.configure(pc, user.screen);
+	pointer.set_fit(run.fit);
+	user.noise_deg = 0.0;
+	user.head_yaw = -6.0;
+	user.head_pitch = 4.0;
+	user.eyes_mm = { -60.0, 30.0, 650.0 };
+	ScreenPoint p;
+	ASSERT_TRUE(pointer.map(pointer_ray(user.frame(0, 700.0, 300.0), PointerSource::Gaze), p));
+	EXPECT_NEAR(p.x_px, 700.0, 20.0);
+	EXPECT_NEAR(p.y_px, 300.0, 20.0);
+	// Uncalibrated the same ray lands far off (the distortion is real).
+	Pointer raw;
+	raw.configure(pc, user.screen);
+	ASSERT_TRUE(raw.map(pointer_ray(user.frame(0, 700.0, 300.0), PointerSource::Gaze), p));
+	EXPECT_GT(std::hypot(p.x_px - 700.0, p.y_px - 300.0), 60.0);
+}
+
+TEST(Calibrator, RejectsBlinksAndRetriesATarget)
+{
+	User user;
+	CalibrationConfig config;
+	const CalRun run = run_calibration(user, config, 2, 1);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+	EXPECT_EQ(run.status.retries, 1);
+	EXPECT_GE(run.status.rejected_samples, int(config.collect_s * 30) - 1);
+	EXPECT_LT(run.status.validation_px, 10.0);
+}
+
+TEST(Calibrator, FailsCleanlyWhenATargetNeverGetsFixations)
+{
+	User user;
+	CalibrationConfig config;
+	config.max_retries = 1;
+	const CalRun run = run_calibration(user, config, 1, 99);
+	ASSERT_EQ(run.status.state, CalibrationState::Failed);
+	EXPECT_NE(std::string(run.status.reason).find("target 1"), std::string::npos)
+		<< run.status.reason;
+	EXPECT_FALSE(run.fit.valid);
+}
+
+TEST(Calibrator, RejectsSaccadeSamples)
+{
+	User user;
+	CalibrationConfig config;
+	// The gaze jumps 300 px (about 17 deg) every frame: no sample is a fixation.
+	const CalRun run = run_calibration(user, config, -1, 0, true);
+	ASSERT_EQ(run.status.state, CalibrationState::Failed);
+	EXPECT_NE(std::string(run.status.reason).find("target 0: 0 fixation samples"),
+		  std::string::npos)
+		<< run.status.reason;
+}
+
+namespace {
+
+// Frames to come within tol of a 600 px step, at 30 fps.
+int step_frames(const OneEuroConfig &config, double tol)
+{
+	OneEuroFilter f;
+	f.configure(config);
+	for (int i = 0; i < 30; ++i)
+		f.filter(100.0, i / 30.0);
+	for (int i = 0; i < 300; ++i)
+		if (std::fabs(f.filter(700.0, (30 + i) / 30.0) - 700.0) < tol)
+			return i + 1;
+	return 1000;
+}
+
+double jitter_ratio(const OneEuroConfig &config)
+{
+	OneEuroFilter f;
+	f.configure(config);
+	std::mt19937 rng(5);
+	std::normal_distribution<double> noise(0.0, 20.0);
+	double in = 0.0, out = 0.0;
+	const int n = 300;
+	for (int i = 0; i < n + 30; ++i) {
+		const double x = 500.0 + noise(rng);
+		const double y = f.filter(x, i / 30.0);
+		if (i >= 30) {
+			in += (x - 500.0) * (x - 500.0);
+			out += (y - 500.0) * (y - 500.0);
+		}
+	}
+	return std::sqrt(out / in);
+}
+
+} // namespace
+
+TEST(OneEuroFilter, SmoothsFixationsAndPassesSteps)
+{
+	const OneEuroConfig adaptive{ 0.8, 0.005, 1.0 };
+	const OneEuroConfig plain{ 0.8, 0.0, 1.0 };
+	const double ratio = jitter_ratio(adaptive);
+	const int fast = step_frames(adaptive, 30.0);
+	const int slow = step_frames(plain, 30.0);
+	std::printf("jitter ratio %.3f (20 px noise); 600 px step within 30 px after %d frames "
+		    "(beta 0.005) vs %d (beta 0)\n", ratio, fast, slow);
+	EXPECT_LT(ratio, 0.45);    // less than half the noise
+	EXPECT_LE(fast, 4);    // about 130 ms at 30 fps
+	EXPECT_GT(slow, 2 * fast);
+}
+
+TEST(Pointer, DeadZoneAndDwellClick)
+{
+	User user;
+	PointerConfig pc;
+	pc.filter = { 5.0, 0.0, 1.0 };
+	pc.dead_zone_px = 15.0;
+	pc.dwell_s = 1.0;
+	pc.dwell_radius_px = 50.0;
+	pc.click_s = 0.1;
+	Pointer pointer;
+	pointer.configure(pc, user.screen);
+	pointer.set_fit(known_map());
+	std::int64_t t = 0;
+	int clicks = 0, click_frames = 0;
+	bool was = false;
+	double first_click_s = -1.0;
+	std::mt19937 rng(2);
+	std::uniform_real_distribution<double> wobble(-5.0, 5.0);
+	double held_x = -1.0;
+	bool dead_zone_held = true;
+	for (int f = 0; f < 90; ++f, t += kFrameNs) {
+		PointerResult out;
+		pointer.update(user.frame(t, 800.0 + wobble(rng), 400.0 + wobble(rng)), nullptr, out);
+		ASSERT_TRUE(out.valid);
+		if (f == 30)
+			held_x = out.x_px;
+		if (f > 30 && out.x_px != held_x)
+			dead_zone_held = false;
+		if (out.dwell_click) {
+			++click_frames;
+			if (!was) {
+				++clicks;
+				if (first_click_s < 0)
+					first_click_s = t * 1e-9;
+			}
+		}
+		was = out.dwell_click;
+	}
+	EXPECT_TRUE(dead_zone_held);   // +-5 px wobble stays inside the 15 px dead zone
+	EXPECT_EQ(clicks, 1);          // 3 s still: one click, not three
+	EXPECT_NEAR(first_click_s, 1.0, 0.1);
+	EXPECT_GE(click_frames, 3);    // 100 ms at 30 fps: 3 or 4 frames
+	EXPECT_LE(click_frames, 4);
+	// Leave and come back: a new dwell, a new click.
+	for (int f = 0; f < 60; ++f, t += kFrameNs) {
+		PointerResult out;
+		pointer.update(user.frame(t, f < 10 ? 300.0 : 800.0, 400.0), nullptr, out);
+		if (out.dwell_click && !was)
+			++clicks;
+		was = out.dwell_click;
+	}
+	EXPECT_EQ(clicks, 2);
+}
+
+TEST(PointerFile, RoundTripAndErrors)
+{
+	PointerFit fit = known_map();
+	fit.source = PointerSource::Head;
+	fit.targets = 5;
+	fit.fit_rms_deg = 0.5;
+	fit.validation_deg = 0.7;
+	fit.validation_px = 12.5;
+	const std::string text = format_pointer_fit(fit);
+	PointerFit back;
+	std::string error;
+	ASSERT_TRUE(parse_pointer_fit(text, back, error)) << error;
+	EXPECT_EQ(back.source, PointerSource::Head);
+	EXPECT_NEAR(back.yaw[1], fit.yaw[1], 1e-9);
+	EXPECT_NEAR(back.pitch[0], fit.pitch[0], 1e-9);
+	EXPECT_EQ(back.targets, 5);
+
+	// Truncated: the last lines lost.
+	const std::string cut = text.substr(0, text.find("targets"));
+	EXPECT_FALSE(parse_pointer_fit(cut, back, error));
+	EXPECT_NE(error.find("truncated: no 'targets' line"), std::string::npos) << error;
+	// Corrupt number on line 4 (yaw).
+	std::string bad = text;
+	bad.replace(bad.find("yaw ") + 4, 3, "x.y");
+	EXPECT_FALSE(parse_pointer_fit(bad, back, error));
+	EXPECT_EQ(error.rfind("line 4: yaw needs three numbers", 0), 0u) << error;
+	EXPECT_FALSE(parse_pointer_fit("gazed-pointer-calibration 2\n", back, error));
+	EXPECT_NE(error.find("unsupported version '2'"), std::string::npos) << error;
+	EXPECT_FALSE(parse_pointer_fit("hello\n", back, error));
+	EXPECT_NE(error.find("line 1: not a gazed pointer calibration"), std::string::npos) << error;
+
+	// The daemon side: a file error names the file; the pointer runs uncalibrated.
+	const std::string dir = std::string(GAZED_BINARY_DIR) + "/test_pointer";
+	std::filesystem::create_directories(dir);
+	const std::string path = dir + "/calibration.txt";
+	ASSERT_TRUE(gazed::daemon::PointerOutput::save_fit(path, fit, error)) << error;
+	ASSERT_TRUE(gazed::daemon::PointerOutput::load_fit(path, back, error)) << error;
+	EXPECT_EQ(back.targets, 5);
+	std::ofstream(path, std::ios::trunc) << cut;
+	EXPECT_FALSE(gazed::daemon::PointerOutput::load_fit(path, back, error));
+	EXPECT_EQ(error.rfind(path + ": line ", 0), 0u) << error;
+	gazed::daemon::PointerSettings settings;
+	settings.enabled = true;
+	settings.pointer.source = PointerSource::Head;
+	settings.calibration_file = path;
+	gazed::daemon::PointerOutput output;
+	ASSERT_TRUE(output.configure(settings, ScreenGeometry(), error)) << error;
+	EXPECT_FALSE(output.fit().valid);
+	ASSERT_TRUE(gazed::daemon::PointerOutput::save_fit(path, fit, error)) << error;
+	gazed::daemon::PointerOutput reloaded;
+	ASSERT_TRUE(reloaded.configure(settings, ScreenGeometry(), error)) << error;
+	EXPECT_TRUE(reloaded.fit().valid);
+}
