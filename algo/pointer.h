@@ -82,7 +82,7 @@ struct CalibrationConfig {
 	double collect_s = 0.8;            // fixation samples are taken here
 	int min_samples = 8;               // per target, else retried
 	int max_retries = 1;               // per target, then the calibration fails
-	double saccade_deg_s = 30.0;       // faster samples are no fixation
+	double saccade_deg_s = 120.0;      // frame-to-frame speed above this: no fixation
 	double good_deg = 3.0;             // validation error for quality "good"
 };
 

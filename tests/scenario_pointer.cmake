@@ -14,6 +14,9 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   add_test(NAME pointer_scenario_sequence COMMAND pointer_scenario make ${pointer_scenario_dir})
   set_tests_properties(pointer_scenario_sequence PROPERTIES LABELS scenario
     FIXTURES_SETUP pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  add_test(NAME pointer_scenario_wiring COMMAND pointer_scenario wiring ${pointer_scenario_dir})
+  set_tests_properties(pointer_scenario_wiring PROPERTIES LABELS scenario
+    FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
   foreach(source head gaze)
     add_test(NAME pointer_scenario_${source} COMMAND pointer_scenario run ${pointer_scenario_dir} ${source})
     set_tests_properties(pointer_scenario_${source} PROPERTIES LABELS scenario

@@ -5,7 +5,8 @@
 // fixations, its jitter during fixations and its lag after target changes.
 //
 //   pointer_scenario make DIR            write DIR/pointer.gzrec (+ truth)
-//   pointer_scenario run DIR head|gaze   run gazed on it and check
+//   pointer_scenario wiring DIR          calibration shown, saved, reloaded
+//   pointer_scenario run DIR head|gaze   run gazed on it and check the limits
 //
 // Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
 // model). Every figure is printed.
@@ -33,6 +34,10 @@ constexpr double kSettle = 0.6, kCollect = 0.8;      // per calibration target
 constexpr double kHeadRamp = 0.25;                   // head turn to a new target
 constexpr double kTestHold = 1.5;                    // per test fixation
 constexpr int kTargets = 5, kValidation = 4;
+// Of a 24-frame window the eye stage holds about 40 % (two-eye outliers) and
+// its frame-to-frame noise puts a quarter over saccade_deg_s: about 11 left.
+// A retry would put the daemon out of step with the script, so 5 suffice.
+constexpr int kMinSamples = 5;
 // The user's head-pointer gain: head offset (deg) per screen fraction. Not
 // the geometric one: the calibration has to find it.
 constexpr double kYawPerScreen = -28.0, kPitchPerScreen = 18.0;
@@ -126,7 +131,7 @@ int run(const std::string &dir, const std::string &source)
 		<< "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
 		<< "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
 		<< kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
-		<< int(kCollect * 1000) << "\n";
+		<< int(kCollect * 1000) << "\nmin_samples = " << kMinSamples << "\n";
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
 				"/gazed.toml --camera replay:" + rec + " --results " + out +
 				"/results.jsonl";
@@ -175,6 +180,7 @@ int run(const std::string &dir, const std::string &source)
 	int jitter_n = 0, fixations = 0, uncalibrated = 0;
 	for (std::size_t k = 0; k < kTests.size(); ++k) {
 		const double t0 = test_start + k * kTestHold;
+		const double reached_at = t0 + 0.05 + (source == "head" ? kHeadRamp : 0.0);
 		const double still = t0 + kTestHold - 0.8, end = t0 + kTestHold;
 		double mx = 0.0, my = 0.0;
 		int n = 0;
@@ -199,9 +205,11 @@ int run(const std::string &dir, const std::string &source)
 		const double err = std::hypot(mx - kTests[k][0] * s.width_px,
 					      my - kTests[k][1] * s.height_px);
 		double lag = kTestHold;
-		const double reached = t0 + 0.05 + kHeadRamp;
+		// The eyes are there after the 50 ms saccade, the head after its ramp.
+		const double reached = t0 + 0.05 + (source == "head" ? kHeadRamp : 0.0);
 		for (const Sample &p : samples)
-			if (p.t >= t0 && p.t < end && p.valid && std::hypot(p.x - mx, p.y - my) < kNear) {
+			if (p.t >= reached_at && p.t < end && p.valid &&
+			    std::hypot(p.x - mx, p.y - my) < kNear) {
 				lag = p.t - reached;
 				break;
 			}
@@ -239,6 +247,91 @@ int run(const std::string &dir, const std::string &source)
 	return failed ? 1 : 0;
 }
 
+// The daemon's wiring, whatever the eye pipeline's accuracy: with
+// calibrate_on_start the pointer output is each target in turn (the host
+// cursor shows it), the fit is saved, and a second run loads it and starts
+// calibrated without calibrating again.
+int wiring(const std::string &dir)
+{
+	const std::string rec = dir + "/pointer.gzrec";
+	if (!std::filesystem::exists(rec)) {
+		std::printf("skipped: %s missing (the make step was skipped)\n", rec.c_str());
+		return 77;
+	}
+	const std::string out = dir + "/wiring";
+	std::filesystem::create_directories(out);
+	std::filesystem::remove(out + "/calibration.txt");
+	const auto config = [&](bool calibrate) {
+		std::ofstream(out + "/gazed.toml")
+			<< "[pointer]\nenabled = true\nsource = \"gaze\"\ncalibrate_on_start = "
+			<< (calibrate ? "true" : "false") << "\ncalibration_file = \"" << out
+			<< "/calibration.txt\"\nmin_samples = 1\nmax_retries = 0\n";
+	};
+	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
+				"/gazed.toml --camera replay:" + rec + " --results " + out +
+				"/results.jsonl";
+	int failed = 0;
+	config(true);
+	test::CommandResult r = test::run_command(cmd);
+	std::printf("%s: exit %d\n", cmd.c_str(), r.exit_code);
+	for (std::size_t p = 0; (p = r.err.find("pointer:", p)) != std::string::npos; ++p)
+		std::printf("  %s\n", r.err.substr(p, r.err.find('\n', p) - p).c_str());
+	const bool done = r.err.find("pointer: calibration done") != std::string::npos;
+	std::printf("calibration completed: %s\n", done ? "yes" : "NO");
+	failed += !done || r.exit_code != 0;
+	const algo::CalibrationConfig c = calibration();
+	const algo::ScreenGeometry s = screen();
+	int shown = 0, wrong = 0, after = 0, after_calibrated = 0;
+	std::ifstream in(out + "/results.jsonl");
+	for (std::string line; std::getline(in, line);) {
+		const std::size_t p = line.find("\"pointer\":{");
+		if (p == std::string::npos)
+			continue;
+		const std::string obj = line.substr(p);
+		double target = -1, x = 0, y = 0;
+		if (obj.find("\"calibrating\":true") != std::string::npos) {
+			number_after(obj, "target", target);
+			number_after(obj, "x_px", x);
+			number_after(obj, "y_px", y);
+			const int i = int(target);
+			const auto f = i < c.targets ? algo::calibration_target(c, i)
+						     : algo::validation_target(c, i - c.targets);
+			++shown;
+			wrong += std::hypot(x - f[0] * s.width_px, y - f[1] * s.height_px) > 0.5;
+		} else if (shown > 0) {
+			++after;
+			after_calibrated += obj.find("\"calibrated\":true") != std::string::npos;
+		}
+	}
+	std::printf("frames showing a target: %d (%d not at their target), after: %d (%d "
+		    "calibrated)\n", shown, wrong, after, after_calibrated);
+	failed += shown < (kTargets + kValidation) * 30 * (kSettle + kCollect) - 1 || wrong > 0 ||
+		  after == 0 || after_calibrated != after;
+	algo::PointerFit fit;
+	std::string error;
+	const bool saved = algo::parse_pointer_fit(test::read_file(out + "/calibration.txt"), fit, error);
+	std::printf("saved calibration: %s %s\n", saved ? "ok" : "FAILED", error.c_str());
+	failed += !saved;
+
+	config(false);
+	r = test::run_command(cmd + " --frames 30");
+	const bool loaded = r.err.find("pointer: calibration " + out + "/calibration.txt loaded") !=
+			    std::string::npos;
+	int frames = 0, calibrated = 0, calibrating = 0;
+	std::ifstream again(out + "/results.jsonl");
+	for (std::string line; std::getline(again, line);) {
+		++frames;
+		const std::size_t p = line.find("\"pointer\":{");
+		const std::string obj = p == std::string::npos ? "" : line.substr(p);
+		calibrated += obj.find("\"calibrated\":true") != std::string::npos;
+		calibrating += obj.find("\"calibrating\":true") != std::string::npos;
+	}
+	std::printf("second run: loaded %s, %d frames, %d calibrated, %d calibrating\n",
+		    loaded ? "yes" : "NO", frames, calibrated, calibrating);
+	failed += r.exit_code != 0 || !loaded || frames != 30 || calibrated != 30 || calibrating != 0;
+	return failed ? 1 : 0;
+}
+
 } // namespace
 
 int main(int argc, char **argv)
@@ -246,8 +339,10 @@ int main(int argc, char **argv)
 	const std::string mode = argc > 1 ? argv[1] : "";
 	if (mode == "make" && argc == 3)
 		return make(argv[2]);
+	if (mode == "wiring" && argc == 3)
+		return wiring(argv[2]);
 	if (mode == "run" && argc == 4 && (std::string(argv[3]) == "head" || std::string(argv[3]) == "gaze"))
 		return run(argv[2], argv[3]);
-	std::fprintf(stderr, "usage: pointer_scenario make DIR | run DIR head|gaze\n");
+	std::fprintf(stderr, "usage: pointer_scenario make DIR | wiring DIR | run DIR head|gaze\n");
 	return 2;
 }

@@ -12,6 +12,7 @@
 
 #include "algo/one_euro_filter.h"
 #include "algo/pointer.h"
+#include "daemon/config.h"
 #include "daemon/pointer_output.h"
 
 using namespace gazed::algo;
@@ -419,4 +420,28 @@ TEST(PointerFile, RoundTripAndErrors)
 	gazed::daemon::PointerOutput reloaded;
 	ASSERT_TRUE(reloaded.configure(settings, ScreenGeometry(), error)) << error;
 	EXPECT_TRUE(reloaded.fit().valid);
+}
+
+TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
+{
+	gazed::daemon::Config config;
+	std::string error;
+	ASSERT_TRUE(gazed::daemon::parse_config("[pointer]\nenabled = true\nsource = \"head\"\n"
+						"targets = 9\ndwell_ms = 800\nbeta = 0.01\n"
+						"calibrate_field = \"eyes.closed\"\n",
+						"p.toml", config, error))
+		<< error;
+	EXPECT_TRUE(config.pointer.enabled);
+	EXPECT_EQ(config.pointer.pointer.source, PointerSource::Head);
+	EXPECT_EQ(config.pointer.calibration.targets, 9);
+	EXPECT_NEAR(config.pointer.pointer.dwell_s, 0.8, 1e-9);
+	EXPECT_EQ(config.pointer.calibrate_field, "eyes.closed");
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\nsource = \"nose\"\n", "p.toml", config,
+						 error));
+	EXPECT_NE(error.find("p.toml:2: key 'pointer.source'"), std::string::npos) << error;
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\ntargets = 4\n", "p.toml", config, error));
+	EXPECT_NE(error.find("pointer.targets"), std::string::npos) << error;
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\ncalibrate_field = \"gesture.none\"\n",
+						 "p.toml", config, error));
+	EXPECT_NE(error.find("names no result field"), std::string::npos) << error;
 }
