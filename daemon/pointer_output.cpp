@@ -99,9 +99,8 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 {
 	if (!settings_.enabled)
 		return;
-	bool start = start_requested_ || (first_frame_ && settings_.calibrate_on_start);
+	bool start = start_requested_.exchange(false) || (first_frame_ && settings_.calibrate_on_start);
 	first_frame_ = false;
-	start_requested_ = false;
 	if (has_field_) {
 		bool valid = false;
 		const bool on = result_field_value(result, field_, valid) >= 0.5 && valid;

@@ -5,6 +5,7 @@
 // the HID and GPIO sinks read it.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <string>
 
@@ -22,9 +23,9 @@ public:
 	bool configure(const PointerSettings &settings, const algo::ScreenGeometry &screen,
 		       std::string &error);
 	bool enabled() const { return settings_.enabled; }
-	// Asks for a calibration; it starts on the next frame. Thread-safe only
-	// from the frame loop's thread (the control socket hands it over there).
-	void start_calibration() { start_requested_ = true; }
+	// Asks for a calibration; it starts on the next frame. Any thread (the
+	// control socket's): only an atomic flag is set.
+	void start_calibration() { start_requested_.store(true); }
 	void cancel_calibration() { calibrator_.cancel(); }
 	// button_presses: the GPIO button's press count (GpioStats), or 0.
 	void update(algo::FrameResult &result, std::uint64_t button_presses);
@@ -40,7 +41,7 @@ private:
 	PointerSettings settings_;
 	algo::Pointer pointer_;
 	algo::Calibrator calibrator_;
-	bool start_requested_ = false;
+	std::atomic<bool> start_requested_{ false };
 	bool has_field_ = false;
 	ResultField field_ = ResultField::FacePresent;
 	bool field_was_on_ = false;

@@ -445,3 +445,43 @@ TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
 						 "p.toml", config, error));
 	EXPECT_NE(error.find("names no result field"), std::string::npos) << error;
 }
+
+TEST(PointerOutput, StartsOnRequestFieldEdgeAndButton)
+{
+	User user;
+	std::string error;
+	gazed::daemon::PointerSettings settings;
+	settings.enabled = true;
+	settings.calibrate_field = "eyes.closed";
+	settings.calibrate_on_button = true;
+	const auto running = [](const gazed::daemon::PointerOutput &o) {
+		return o.calibration_status().state == CalibrationState::Running;
+	};
+	gazed::daemon::PointerOutput output;
+	ASSERT_TRUE(output.configure(settings, user.screen, error)) << error;
+	FrameResult r = user.frame(0, 960, 540);
+	output.update(r, 0);
+	EXPECT_FALSE(running(output));
+	EXPECT_TRUE(r.pointer.valid);
+	EXPECT_FALSE(r.pointer.calibrating);
+	output.start_calibration();
+	output.update(r, 0);
+	EXPECT_TRUE(running(output));
+	EXPECT_TRUE(r.pointer.calibrating);
+	EXPECT_EQ(r.pointer.target, 0);
+	EXPECT_NEAR(r.pointer.x, 0.5, 1e-9);   // the centre target is shown
+
+	gazed::daemon::PointerOutput by_field;
+	ASSERT_TRUE(by_field.configure(settings, user.screen, error)) << error;
+	user.closed = true;   // the rising edge of eyes.closed
+	r = user.frame(0, 960, 540);
+	by_field.update(r, 0);
+	EXPECT_TRUE(running(by_field));
+
+	gazed::daemon::PointerOutput by_button;
+	ASSERT_TRUE(by_button.configure(settings, user.screen, error)) << error;
+	user.closed = false;
+	r = user.frame(0, 960, 540);
+	by_button.update(r, 1);   // the GPIO button counted one press
+	EXPECT_TRUE(running(by_button));
+}
