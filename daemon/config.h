@@ -14,6 +14,7 @@
 #include "daemon/gpio_config.h"
 #include "daemon/hid_config.h"
 #include "daemon/mqtt_publisher.h"
+#include "daemon/pointer_config.h"
 #include "hal/camera.h"
 
 namespace gazed::daemon {
@@ -61,6 +62,9 @@ struct Config {
 	// (daemon/control_config.h, docs/CONTROL.md)
 	ControlConfig control;
 	ProfilesConfig profiles;
+
+	// [pointer] gaze/head pointer, calibration, joystick (docs/POINTER.md)
+	PointerSettings pointer;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal
