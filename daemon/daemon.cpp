@@ -133,6 +133,42 @@ bool wait_for_camera(hal::Camera &camera, const std::string &spec)
 	return false;
 }
 
+// Calibrations are kept per profile (DIR/PROFILE.calibration) when no file
+// is named and the profiles folder exists (never created here: a gazed
+// started by hand must not write into /var/lib).
+PointerSettings pointer_settings(const Config &config)
+{
+	PointerSettings settings = config.pointer;
+	std::error_code no_dir;
+	if (settings.calibration_file.empty() &&
+	    std::filesystem::is_directory(config.profiles.dir, no_dir))
+		settings.calibration_file = profile_state_path(config, "calibration");
+	return settings;
+}
+
+// The pointer calibration as `gazectl status` shows it: a calibration
+// running or just ended, else the fit in use (loaded or fitted), else none.
+CalibrationStatus control_calibration(const PointerOutput &pointer)
+{
+	CalibrationStatus out;
+	const algo::CalibrationStatus &running = pointer.calibration_status();
+	const algo::PointerFit &fit = pointer.fit();
+	const char *state = "none";
+	if (running.state == algo::CalibrationState::Running) {
+		state = "running";
+	} else if (running.state == algo::CalibrationState::Failed && !fit.valid) {
+		state = "failed";
+	} else if (fit.valid) {
+		// "fitted": no validation targets, so no residual to judge it by.
+		const bool poor = running.state == algo::CalibrationState::Done && !running.good;
+		state = fit.validation_deg < 0.0 ? "fitted" : poor ? "poor" : "calibrated";
+		out.residual_deg = fit.validation_deg;
+		out.residual_px = fit.validation_px;
+	}
+	std::snprintf(out.state, sizeof(out.state), "%s", state);
+	return out;
+}
+
 } // namespace
 
 void request_stop() { g_stop = true; }
@@ -260,6 +296,7 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		return kExitOutput;
 	}
 	// [pointer]: the gaze/head pointer and its calibration (docs/POINTER.md).
+	config.pointer = pointer_settings(config);
 	auto pointer = std::make_unique<PointerOutput>();
 	if (!pointer->configure(config.pointer, config.screen, error)) {
 		GAZED_LOG_ERROR("%s", error.c_str());
@@ -281,7 +318,26 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	control.set_reload_handler([&] { reload_config(config, *processor, notifier); });
 	control.set_tracker(&processor->tracker());
 	control.set_outputs_handler([&](const Config &fresh, std::string &message) {
-		return switch_outputs(fresh, config, hid, gpio, message);
+		bool ok = switch_outputs(fresh, config, hid, gpio, message);
+		// The new profile's pointer settings and calibration.
+		std::string why;
+		if (!pointer->configure(pointer_settings(fresh), fresh.screen, why)) {
+			message += (message.empty() ? "" : "; ") + why;
+			ok = false;
+		} else {
+			config.pointer = pointer_settings(fresh);
+			config.screen = fresh.screen;
+		}
+		return ok;
+	});
+	control.set_calibrate_handler([&](const std::string &, std::string &message) {
+		if (!pointer->enabled()) {
+			message = "the pointer is off ([pointer] enabled = false)";
+			return false;
+		}
+		pointer->start_calibration();
+		message = "calibration starts on the next frame: look at each target the cursor shows";
+		return true;
 	});
 	algo::FrameResult result;
 	double process_ms_sum = 0.0;
@@ -338,8 +394,10 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		const double process_ms = double(monotonic_ns() - t0) * 1e-6;
 		process_ms_sum += process_ms;
 		summary.max_process_ms = std::max(summary.max_process_ms, process_ms);
-		if (pointer->enabled())
+		if (pointer->enabled()) {
 			pointer->update(result, gpio.active() ? gpio.stats().button_presses : 0);
+			control.set_calibration(control_calibration(*pointer));
+		}
 		if (hid.active())
 			hid.write(result, monotonic_ns());
 		if (gpio.active())
