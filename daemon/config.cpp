@@ -306,6 +306,22 @@ const std::vector<Key> &keys()
 		{ "eyes", "failure_handling", boolean([](Config &c, bool v) { c.eyes.failure_handling = v; }) },
 		{ "eyes", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.eyes.calibration_frames = int(v); }) },
 
+		{ "blink", "enabled", boolean([](Config &c, bool v) { c.blink.enabled = v; }) },
+		{ "blink", "blink", boolean([](Config &c, bool v) { c.blink.blink = v; }) },
+		{ "blink", "hold_ms", integer(50, 10000, [](Config &c, std::int64_t v) { c.blink.hold_ms = int(v); }) },
+		{ "blink", "max_ms", integer(50, 60000, [](Config &c, std::int64_t v) { c.blink.max_ms = int(v); }) },
+		{ "blink", "wink", boolean([](Config &c, bool v) { c.blink.wink = v; }) },
+		{ "blink", "wink_hold_ms", integer(50, 10000, [](Config &c, std::int64_t v) { c.blink.wink_hold_ms = int(v); }) },
+		{ "blink", "wink_max_ms", integer(50, 60000, [](Config &c, std::int64_t v) { c.blink.wink_max_ms = int(v); }) },
+		{ "blink", "double_blink", boolean([](Config &c, bool v) { c.blink.double_blink = v; }) },
+		{ "blink", "double_window_ms", integer(100, 5000, [](Config &c, std::int64_t v) { c.blink.double_window_ms = int(v); }) },
+		{ "blink", "eyes_open", boolean([](Config &c, bool v) { c.blink.eyes_open = v; }) },
+		{ "blink", "eyes_open_rest_ms", integer(100, 600000, [](Config &c, std::int64_t v) { c.blink.eyes_open_rest_ms = int(v); }) },
+		{ "blink", "eyes_open_hold_ms", integer(0, 60000, [](Config &c, std::int64_t v) { c.blink.eyes_open_hold_ms = int(v); }) },
+		{ "blink", "flicker_frames", integer(0, 5, [](Config &c, std::int64_t v) { c.blink.flicker_frames = int(v); }) },
+		{ "blink", "refractory_ms", integer(0, 60000, [](Config &c, std::int64_t v) { c.blink.refractory_ms = int(v); }) },
+		{ "blink", "press_ms", integer(1, 10000, [](Config &c, std::int64_t v) { c.blink.press_ms = int(v); }) },
+
 		{ "daemon", "max_frames", integer(0, INT64_MAX, [](Config &c, std::int64_t v) { c.max_frames = v; }) },
 		{ "daemon", "log_level", string([](Config &c, const std::string &v, std::string &why) {
 			  if (!parse_log_level(v, c.log_level)) {
@@ -316,6 +332,28 @@ const std::vector<Key> &keys()
 		  }) },
 	};
 	return table;
+}
+
+// [blink]: the keys that bound each other. Checked even with the switch off,
+// so a config that turns it on later is already known to be sound.
+bool check_blink(const algo::BlinkGestureConfig &b, const std::string &path, std::string &error)
+{
+	auto fail = [&](const char *a, int va, const char *rel, const char *k, int vk, const char *why) {
+		error = path + ": keys 'blink." + a + "' (" + std::to_string(va) + ") and 'blink." + k +
+			"' (" + std::to_string(vk) + "): " + a + " must be " + rel + " " + k + why;
+		return false;
+	};
+	if (b.hold_ms > b.max_ms)
+		return fail("hold_ms", b.hold_ms, "at most", "max_ms", b.max_ms, "");
+	if (b.wink_hold_ms > b.wink_max_ms)
+		return fail("wink_hold_ms", b.wink_hold_ms, "at most", "wink_max_ms", b.wink_max_ms, "");
+	if (b.press_ms > b.refractory_ms)
+		return fail("press_ms", b.press_ms, "at most", "refractory_ms", b.refractory_ms,
+			    " (a press must end before the next gesture can start)");
+	if (b.blink && b.eyes_open && b.eyes_open_rest_ms <= b.max_ms)
+		return fail("eyes_open_rest_ms", b.eyes_open_rest_ms, "more than", "max_ms", b.max_ms,
+			    " (else one closure is both a blink and a rest)");
+	return true;
 }
 
 std::string where(const std::string &path, const toml::source_region &region)
@@ -402,6 +440,8 @@ bool parse_config(std::string_view text, const std::string &path, Config &config
 			       "together (or both -1 for the image centre)";
 		return false;
 	}
+	if (!check_blink(parsed.blink, path, error))
+		return false;
 	parsed.tracker.head_pose.has_principal_point = parsed.principal_x >= 0.0;
 	parsed.tracker.head_pose.cx = std::max(parsed.principal_x, 0.0);
 	parsed.tracker.head_pose.cy = std::max(parsed.principal_y, 0.0);

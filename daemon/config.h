@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 
+#include "algo/blink_gestures.h"
 #include "algo/tracker.h"
 #include "daemon/eye_models.h"
 #include "daemon/gpio_config.h"
@@ -52,6 +53,9 @@ struct Config {
 
 	// [gpio] pulse, level and button lines (daemon/gpio_output.h)
 	GpioConfig gpio;
+
+	// [blink] the blink switch's gestures (algo/blink_gestures.h, docs/BLINK_SWITCH.md)
+	algo::BlinkGestureConfig blink;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal

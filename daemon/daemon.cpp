@@ -9,6 +9,7 @@
 #include <time.h>
 
 #include "daemon/annotate.h"
+#include "daemon/blink_switch.h"
 #include "daemon/eye_models.h"
 #include "daemon/frame_processor.h"
 #include "daemon/gpio_output.h"
@@ -250,6 +251,9 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		GAZED_LOG_ERROR("%s", error.c_str());
 		return kExitOutput;
 	}
+	// The blink switch ([blink]): gestures as result fields for the sinks.
+	BlinkSwitch blink;
+	blink.configure(config.blink);
 	const bool has_principal_point = config.tracker.head_pose.has_principal_point;
 	const double cx = has_principal_point ? config.tracker.head_pose.cx : 0.5 * camera->width();
 	const double cy = has_principal_point ? config.tracker.head_pose.cy : 0.5 * camera->height();
@@ -309,10 +313,15 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		const double process_ms = double(monotonic_ns() - t0) * 1e-6;
 		process_ms_sum += process_ms;
 		summary.max_process_ms = std::max(summary.max_process_ms, process_ms);
+		// Gestures before the sinks, so a completing frame reaches them at once.
+		const std::int64_t processed_ns = blink.active() ? monotonic_ns() : 0;
+		blink.update(result);
 		if (hid.active())
 			hid.write(result, monotonic_ns());
 		if (gpio.active())
 			gpio.update(result, monotonic_ns());
+		if (result.gestures.fired != algo::Gesture::None)
+			blink.outputs_written(result, t0, processed_ns, monotonic_ns());
 
 		if (results->is_open() || recording.is_open()) {
 			results->write(result);
@@ -350,6 +359,8 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	if (hid.active())
 		GAZED_LOG_INFO("%s", hid.summary().c_str());
 	hid.close();
+	if (blink.active())
+		GAZED_LOG_INFO("%s", blink.summary().c_str());
 	if (gpio.active())
 		GAZED_LOG_INFO("gpio: %s", gpio.summary().c_str());
 	gpio.close();

@@ -29,6 +29,13 @@ constexpr std::array kFields = {
 	ResultFieldInfo{ ResultField::GazeX, "gaze.x", "" },
 	ResultFieldInfo{ ResultField::GazeY, "gaze.y", "" },
 	ResultFieldInfo{ ResultField::GazeZ, "gaze.z", "" },
+	ResultFieldInfo{ ResultField::GestureBlink, "gesture.blink", "" },
+	ResultFieldInfo{ ResultField::GestureWinkLeft, "gesture.wink_left", "" },
+	ResultFieldInfo{ ResultField::GestureWinkRight, "gesture.wink_right", "" },
+	ResultFieldInfo{ ResultField::GestureDoubleBlink, "gesture.double_blink", "" },
+	ResultFieldInfo{ ResultField::GestureEyesOpen, "gesture.eyes_open", "" },
+	ResultFieldInfo{ ResultField::GestureAny, "gesture.any", "" },
+	ResultFieldInfo{ ResultField::GestureArmed, "gesture.armed", "" },
 };
 
 } // namespace
@@ -65,6 +72,35 @@ double result_field_value(const algo::FrameResult &result, ResultField field, bo
 		return result.face ? result.fit_quality : 0.0;
 	case ResultField::HeadValid:
 		return head.valid ? 1.0 : 0.0;
+	default:
+		break;
+	}
+	// The blink switch: valid while it runs; a press outlasts a lost face.
+	const algo::GestureResult &gestures = result.gestures;
+	const algo::Gesture pressed = gestures.pressed;
+	switch (field) {
+	case ResultField::GestureBlink:
+	case ResultField::GestureWinkLeft:
+	case ResultField::GestureWinkRight:
+	case ResultField::GestureDoubleBlink:
+	case ResultField::GestureEyesOpen:
+	case ResultField::GestureAny:
+	case ResultField::GestureArmed: {
+		valid = gestures.state != algo::GestureState::Off;
+		if (!valid)
+			return 0.0;
+		bool on = false;
+		switch (field) {
+		case ResultField::GestureBlink: on = pressed == algo::Gesture::Blink; break;
+		case ResultField::GestureWinkLeft: on = pressed == algo::Gesture::WinkLeft; break;
+		case ResultField::GestureWinkRight: on = pressed == algo::Gesture::WinkRight; break;
+		case ResultField::GestureDoubleBlink: on = pressed == algo::Gesture::DoubleBlink; break;
+		case ResultField::GestureEyesOpen: on = pressed == algo::Gesture::EyesOpen; break;
+		case ResultField::GestureAny: on = pressed != algo::Gesture::None; break;
+		default: on = gestures.state == algo::GestureState::Armed; break;
+		}
+		return on ? 1.0 : 0.0;
+	}
 	default:
 		break;
 	}

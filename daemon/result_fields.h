@@ -35,6 +35,15 @@ enum class ResultField {
 	GazeX,           // "gaze.x": unit direction, camera coordinates (into the camera: z = -1)
 	GazeY,           // "gaze.y"
 	GazeZ,           // "gaze.z"
+	// The blink switch ([blink], algo/blink_gestures.h): 1 from the frame
+	// that completes the gesture for blink.press_ms; invalid while it is off.
+	GestureBlink,        // "gesture.blink": deliberate blink, both eyes
+	GestureWinkLeft,     // "gesture.wink_left": the subject's left eye
+	GestureWinkRight,    // "gesture.wink_right"
+	GestureDoubleBlink,  // "gesture.double_blink"
+	GestureEyesOpen,     // "gesture.eyes_open": opened and kept open after a rest
+	GestureAny,          // "gesture.any": any of the above
+	GestureArmed,        // "gesture.armed": closed long enough, reopening now fires (feedback)
 };
 
 struct ResultFieldInfo {

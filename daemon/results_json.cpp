@@ -109,6 +109,18 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 			line.add("}");
 		}
 	}
+	if (r.gestures.state != algo::GestureState::Off) {
+		// The blink switch, with or without a face (a press outlasts it).
+		const algo::GestureResult &g = r.gestures;
+		line.add(",\"gestures\":{\"state\":\"%s\",\"fired\":\"%s\",\"pressed\":\"%s\","
+			 "\"closed_ms\":%.0f,\"refractory\":%s,\"count\":%u",
+			 algo::gesture_state_name(g.state), algo::gesture_name(g.fired),
+			 algo::gesture_name(g.pressed), finite(g.closed_ms),
+			 g.refractory ? "true" : "false", g.count);
+		if (g.fired != algo::Gesture::None)
+			line.add(",\"duration_ms\":%.0f", finite(g.duration_ms));
+		line.add("}");
+	}
 	line.add("}\n");
 	return line.finish();
 }
