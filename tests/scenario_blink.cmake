@@ -11,7 +11,7 @@ if(TARGET gazed-make-sequence)
     GAZED_TOOL_EMULATOR="${GAZED_TOOL_EMULATOR}")
   add_dependencies(test_blink_scenario gazed gazed-make-sequence)
   foreach(case DeliberateBlinksTriggerOnceEach OrdinaryBlinksAndLostFaceNeverTrigger
-                WinksAndDoubleBlinksToldApart)
+                WinksAndDoubleBlinksToldApart GestureToGpioEdgeLatency)
     add_test(NAME blink_scenario_${case} COMMAND test_blink_scenario --gtest_filter=BlinkScenario.${case})
     set_tests_properties(blink_scenario_${case} PROPERTIES LABELS scenario
       SKIP_RETURN_CODE ${GAZED_SKIP_CODE} TIMEOUT 600)

@@ -298,3 +298,30 @@ TEST(BlinkScenario, WinksAndDoubleBlinksToldApart)
 	}
 	EXPECT_EQ(run.rises.size(), 4u);
 }
+
+// The real daemon's output latency on whatever gestures it detects in the
+// gestures sequence (pulse on "gesture.any"): each GPIO edge (sim: line,
+// CLOCK_MONOTONIC) at most 5 ms after the completing frame's result; the
+// time from the frame's arrival (its processing included) is printed.
+TEST(BlinkScenario, GestureToGpioEdgeLatency)
+{
+	skip_unless_ready();
+	const std::string rec = make_sequence(
+		"gestures", "fixate x=0 y=0 z=0 dur=1.2; wink left dur=0.6; fixate dur=1.2; "
+			    "wink right dur=0.6; fixate dur=1.2; double_blink dur=0.15 gap=0.12; "
+			    "fixate dur=1.2; blink dur=0.6; fixate dur=1.2");
+	const GazedRun run = run_gazed("latency", rec, "wink = true\ndouble_blink = true\n", "gesture.any");
+	ASSERT_EQ(run.exit_code, 0);
+	ASSERT_FALSE(run.fired.empty()) << "no gesture detected: nothing to measure";
+	ASSERT_EQ(run.rises.size(), run.fired.size()) << "one pulse per gesture";
+	ASSERT_EQ(run.processed_ns.size(), run.fired.size()) << "one log line per gesture";
+	for (std::size_t i = 0; i < run.rises.size(); ++i) {
+		const double after_result = double(run.rises[i] - run.processed_ns[i]) * 1e-6;
+		const double after_arrival = double(run.rises[i] - run.arrival_ns[i]) * 1e-6;
+		std::printf("  %s: GPIO edge %.3f ms after the result, %.3f ms after the frame arrived "
+			    "(frame period 33.3 ms)\n",
+			    run.fired[i].gesture.c_str(), after_result, after_arrival);
+		EXPECT_GE(after_result, 0.0);
+		EXPECT_LE(after_result, 5.0);
+	}
+}
