@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 
+#include "algo/gesture_result.h"
 #include "algo/image.h"
 #include "algo/pointer_result.h"
 
@@ -79,6 +80,7 @@ struct FrameResult {
 	std::array<EyeResult, 2> eyes{};       // kEyeRight, kEyeLeft; eye stage off: all false
 	GazeResult gaze;
 	PointerResult pointer;                 // [pointer] (algo/pointer.h)
+	GestureResult gestures;                 // the blink switch (algo/blink_gestures.h)
 };
 
 } // namespace gazed::algo

@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "algo/screen_geometry.h"
+#include "algo/blink_gestures.h"
 #include "algo/tracker.h"
 #include "daemon/control_config.h"
 #include "daemon/eye_models.h"
@@ -65,6 +66,8 @@ struct Config {
 
 	// [pointer] gaze/head pointer, calibration, joystick (docs/POINTER.md)
 	PointerSettings pointer;
+	// [blink] the blink switch's gestures (algo/blink_gestures.h, docs/BLINK_SWITCH.md)
+	algo::BlinkGestureConfig blink;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal

@@ -10,6 +10,7 @@
 
 #include "daemon/annotate.h"
 #include "daemon/control_session.h"
+#include "daemon/blink_switch.h"
 #include "daemon/eye_models.h"
 #include "daemon/frame_processor.h"
 #include "daemon/gpio_output.h"
@@ -302,6 +303,9 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		GAZED_LOG_ERROR("%s", error.c_str());
 		return kExitConfig;
 	}
+	// The blink switch ([blink]): gestures as result fields for the sinks.
+	BlinkSwitch blink;
+	blink.configure(config.blink);
 	const bool has_principal_point = config.tracker.head_pose.has_principal_point;
 	const double cx = has_principal_point ? config.tracker.head_pose.cx : 0.5 * camera->width();
 	const double cy = has_principal_point ? config.tracker.head_pose.cy : 0.5 * camera->height();
@@ -398,12 +402,17 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 			pointer->update(result, gpio.active() ? gpio.stats().button_presses : 0);
 			control.set_calibration(control_calibration(*pointer));
 		}
+		// Gestures before the sinks, so a completing frame reaches them at once.
+		const std::int64_t processed_ns = blink.active() ? monotonic_ns() : 0;
+		blink.update(result);
 		if (hid.active())
 			hid.write(result, monotonic_ns());
 		if (gpio.active())
 			gpio.update(result, monotonic_ns());
 		control.after_frame(frame, result, process_ms, summary, hid, gpio,
 				    camera->skipped_frames());
+		if (result.gestures.fired != algo::Gesture::None)
+			blink.outputs_written(result, t0, processed_ns, monotonic_ns());
 
 		if (results->is_open() || recording.is_open()) {
 			results->write(result);
@@ -444,6 +453,8 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	if (hid.active())
 		GAZED_LOG_INFO("%s", hid.summary().c_str());
 	hid.close();
+	if (blink.active())
+		GAZED_LOG_INFO("%s", blink.summary().c_str());
 	if (gpio.active())
 		GAZED_LOG_INFO("gpio: %s", gpio.summary().c_str());
 	gpio.close();

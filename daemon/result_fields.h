@@ -47,6 +47,15 @@ enum class ResultField {
 	PointerCalibrated,  // "pointer.calibrated": 1 when a calibration is applied
 	JoystickX,          // "joystick.x": -1..1, > 0 the user's right
 	JoystickY,          // "joystick.y": -1..1, > 0 down
+	// The blink switch ([blink], algo/blink_gestures.h): 1 from the frame
+	// that completes the gesture for blink.press_ms; invalid while it is off.
+	GestureBlink,        // "gesture.blink": deliberate blink, both eyes
+	GestureWinkLeft,     // "gesture.wink_left": the subject's left eye
+	GestureWinkRight,    // "gesture.wink_right"
+	GestureDoubleBlink,  // "gesture.double_blink"
+	GestureEyesOpen,     // "gesture.eyes_open": opened and kept open after a rest
+	GestureAny,          // "gesture.any": any of the above
+	GestureArmed,        // "gesture.armed": closed long enough, reopening now fires (feedback)
 };
 
 struct ResultFieldInfo {
