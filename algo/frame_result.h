@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 
+#include "algo/attention_result.h"
 #include "algo/image.h"
 
 namespace gazed::algo {
@@ -77,6 +78,7 @@ struct FrameResult {
 	HeadPose head;
 	std::array<EyeResult, 2> eyes{};       // kEyeRight, kEyeLeft; eye stage off: all false
 	GazeResult gaze;
+	AttentionResult attention;             // [attention] (algo/attention.h); enabled false: off
 };
 
 } // namespace gazed::algo

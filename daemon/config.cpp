@@ -330,6 +330,27 @@ const std::vector<Key> &keys()
 		  } },
 		{ "screen", "tilt_deg", number(-80.0, 80.0, [](Config &c, double v) { c.screen.tilt_deg = v; }) },
 
+		// [attention]: algo/attention.h, docs/ATTENTION.md
+		{ "attention", "enabled", boolean([](Config &c, bool v) { c.attention.enabled = v; }) },
+		{ "attention", "source", string([](Config &c, const std::string &v, std::string &why) {
+			  if (v == "gaze")
+				  c.attention.algo.source = algo::AttentionSource::Gaze;
+			  else if (v == "head")
+				  c.attention.algo.source = algo::AttentionSource::Head;
+			  else {
+				  why = "must be \"gaze\" or \"head\", not \"" + v + "\"";
+				  return false;
+			  }
+			  return true;
+		  }) },
+		{ "attention", "margin_mm", number(0.0, 5000.0, [](Config &c, double v) { c.attention.algo.margin_mm = v; }) },
+		{ "attention", "eyes_open", boolean([](Config &c, bool v) { c.attention.algo.eyes_open = v; }) },
+		{ "attention", "min_look_ms", integer(0, 600000, [](Config &c, std::int64_t v) { c.attention.algo.min_look_ms = int(v); }) },
+		{ "attention", "end_grace_ms", integer(0, 600000, [](Config &c, std::int64_t v) { c.attention.algo.end_grace_ms = int(v); }) },
+		{ "attention", "period_s", number(0.0, 86400.0, [](Config &c, double v) { c.attention.algo.period_s = v; }) },
+		{ "attention", "events", string([](Config &c, const std::string &v, std::string &) { c.attention.events = v; return true; }) },
+		{ "attention", "mqtt", boolean([](Config &c, bool v) { c.attention.mqtt = v; }) },
+
 		{ "daemon", "max_frames", integer(0, INT64_MAX, [](Config &c, std::int64_t v) { c.max_frames = v; }) },
 		{ "daemon", "log_level", string([](Config &c, const std::string &v, std::string &why) {
 			  if (!parse_log_level(v, c.log_level)) {
@@ -393,7 +414,7 @@ bool parse_config(std::string_view text, const std::string &path, Config &config
 		const toml::table *section_table = section_node.as_table();
 		if (!section_table) {
 			error = where(path, section_node.source()) + ": '" + section +
-				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, daemon";
+				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, attention, daemon";
 			return false;
 		}
 		for (const auto &[key, node] : *section_table) {
@@ -424,6 +445,17 @@ bool parse_config(std::string_view text, const std::string &path, Config &config
 	if ((parsed.principal_x >= 0.0) != (parsed.principal_y >= 0.0)) {
 		error = path + ": keys 'head_pose.principal_x' and 'head_pose.principal_y' must be set "
 			       "together (or both -1 for the image centre)";
+		return false;
+	}
+	// [attention] gaze or open eyes need the eye stage; one stdout stream.
+	if (parsed.attention.enabled && !parsed.eyes.enabled &&
+	    (parsed.attention.algo.source == algo::AttentionSource::Gaze || parsed.attention.algo.eyes_open)) {
+		error = path + ": [attention] with source = \"gaze\" or eyes_open = true needs the eye stage "
+			       "(eyes.enabled = true); use source = \"head\" and eyes_open = false without it";
+		return false;
+	}
+	if (parsed.attention.enabled && parsed.attention.events == "-" && parsed.results == "-") {
+		error = path + ": keys 'attention.events' and 'output.results' cannot both be \"-\" (stdout)";
 		return false;
 	}
 	parsed.tracker.head_pose.has_principal_point = parsed.principal_x >= 0.0;

@@ -9,6 +9,7 @@
 
 #include "algo/screen_geometry.h"
 #include "algo/tracker.h"
+#include "daemon/attention_events.h"
 #include "daemon/eye_models.h"
 #include "daemon/gpio_config.h"
 #include "daemon/hid_config.h"
@@ -56,6 +57,9 @@ struct Config {
 
 	// [screen] where the screen is relative to the camera (pointer, attention)
 	algo::ScreenGeometry screen;
+
+	// [attention] kiosk attention: looks at the screen (docs/ATTENTION.md)
+	AttentionSettings attention;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal

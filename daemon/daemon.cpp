@@ -9,12 +9,14 @@
 #include <time.h>
 
 #include "daemon/annotate.h"
+#include "daemon/attention_events.h"
 #include "daemon/eye_models.h"
 #include "daemon/frame_processor.h"
 #include "daemon/gpio_output.h"
 #include "daemon/hid_output.h"
 #include "daemon/landmark_model.h"
 #include "daemon/log.h"
+#include "daemon/mqtt_publisher.h"
 #include "daemon/results_json.h"
 #include "daemon/service_notify.h"
 #include "hal/camera.h"
@@ -250,6 +252,32 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		GAZED_LOG_ERROR("%s", error.c_str());
 		return kExitOutput;
 	}
+	// [mqtt] publisher and [attention] events (docs/ATTENTION.md). The
+	// publisher's own thread talks to the broker; publish() never waits.
+	auto mqtt = std::make_unique<MqttPublisher>();
+	if (config.mqtt.enabled) {
+#if GAZED_WITH_MQTT
+		if (!mqtt->start(config.mqtt, error)) {
+			GAZED_LOG_ERROR("%s", error.c_str());
+			return kExitConfig;
+		}
+#else
+		GAZED_LOG_ERROR("mqtt.enabled = true, but this gazed is built without libmosquitto (GAZED_WITH_MQTT OFF)");
+		return kExitConfig;
+#endif
+	}
+	auto attention = std::make_unique<AttentionEvents>();
+	if (config.attention.enabled) {
+		if (config.attention.events == "-" && config.results == "-") {
+			GAZED_LOG_ERROR("attention.events and the results cannot both go to stdout (\"-\")");
+			return kExitConfig;
+		}
+		if (!attention->open(config.attention, config.screen, config.mqtt.enabled ? mqtt.get() : nullptr,
+				     error)) {
+			GAZED_LOG_ERROR("%s", error.c_str());
+			return kExitOutput;
+		}
+	}
 	const bool has_principal_point = config.tracker.head_pose.has_principal_point;
 	const double cx = has_principal_point ? config.tracker.head_pose.cx : 0.5 * camera->width();
 	const double cy = has_principal_point ? config.tracker.head_pose.cy : 0.5 * camera->height();
@@ -309,6 +337,8 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		const double process_ms = double(monotonic_ns() - t0) * 1e-6;
 		process_ms_sum += process_ms;
 		summary.max_process_ms = std::max(summary.max_process_ms, process_ms);
+		if (attention->active())
+			attention->update(result);
 		if (hid.active())
 			hid.write(result, monotonic_ns());
 		if (gpio.active())
@@ -353,6 +383,21 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	if (gpio.active())
 		GAZED_LOG_INFO("gpio: %s", gpio.summary().c_str());
 	gpio.close();
+	if (attention->active())
+		GAZED_LOG_INFO("%s", attention->summary().c_str());
+	attention->close();
+#if GAZED_WITH_MQTT
+	if (config.mqtt.enabled) {
+		// Waits a little for the broker to acknowledge what is buffered.
+		mqtt->stop(3000);
+		const MqttStats m = mqtt->stats();
+		GAZED_LOG_INFO("mqtt: %llu queued, %llu acknowledged, %llu dropped, %llu unacknowledged at stop, "
+			       "%llu connects, %llu connect failures",
+			       (unsigned long long)m.queued, (unsigned long long)m.acknowledged,
+			       (unsigned long long)m.dropped, (unsigned long long)m.buffered,
+			       (unsigned long long)m.connects, (unsigned long long)m.connect_failures);
+	}
+#endif
 	if (recording.is_open() && !recording.close(error)) {
 		GAZED_LOG_ERROR("%s", error.c_str());
 		if (exit_code == kExitOk)

@@ -29,6 +29,14 @@ constexpr std::array kFields = {
 	ResultFieldInfo{ ResultField::GazeX, "gaze.x", "" },
 	ResultFieldInfo{ ResultField::GazeY, "gaze.y", "" },
 	ResultFieldInfo{ ResultField::GazeZ, "gaze.z", "" },
+	ResultFieldInfo{ ResultField::AttentionLooking, "attention.looking", "" },
+	ResultFieldInfo{ ResultField::AttentionActive, "attention.active", "" },
+	ResultFieldInfo{ ResultField::AttentionStarted, "attention.started", "" },
+	ResultFieldInfo{ ResultField::AttentionEnded, "attention.ended", "" },
+	ResultFieldInfo{ ResultField::AttentionDuration, "attention.duration_ms", "ms" },
+	ResultFieldInfo{ ResultField::AttentionScreenX, "attention.screen_x", "mm" },
+	ResultFieldInfo{ ResultField::AttentionScreenY, "attention.screen_y", "mm" },
+	ResultFieldInfo{ ResultField::AttentionLooks, "attention.looks", "" },
 };
 
 } // namespace
@@ -65,6 +73,36 @@ double result_field_value(const algo::FrameResult &result, ResultField field, bo
 		return result.face ? result.fit_quality : 0.0;
 	case ResultField::HeadValid:
 		return head.valid ? 1.0 : 0.0;
+	default:
+		break;
+	}
+	// [attention]: valid while it runs.
+	const algo::AttentionResult &attention = result.attention;
+	switch (field) {
+	case ResultField::AttentionLooking:
+		valid = attention.enabled;
+		return attention.looking ? 1.0 : 0.0;
+	case ResultField::AttentionActive:
+		valid = attention.enabled;
+		return attention.active ? 1.0 : 0.0;
+	case ResultField::AttentionStarted:
+		valid = attention.enabled;
+		return attention.started ? 1.0 : 0.0;
+	case ResultField::AttentionEnded:
+		valid = attention.enabled;
+		return attention.ended ? 1.0 : 0.0;
+	case ResultField::AttentionDuration:
+		valid = attention.enabled && (attention.active || attention.ended);
+		return valid ? attention.duration_ms : 0.0;
+	case ResultField::AttentionScreenX:
+		valid = attention.enabled && attention.point.hit;
+		return valid ? attention.point.x_mm : 0.0;
+	case ResultField::AttentionScreenY:
+		valid = attention.enabled && attention.point.hit;
+		return valid ? attention.point.y_mm : 0.0;
+	case ResultField::AttentionLooks:
+		valid = attention.enabled;
+		return double(attention.total_looks);
 	default:
 		break;
 	}

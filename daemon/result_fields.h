@@ -35,6 +35,15 @@ enum class ResultField {
 	GazeX,           // "gaze.x": unit direction, camera coordinates (into the camera: z = -1)
 	GazeY,           // "gaze.y"
 	GazeZ,           // "gaze.z"
+	// [attention] (algo/attention.h); invalid while attention is off.
+	AttentionLooking,   // "attention.looking": 1 on a frame that meets the looking condition
+	AttentionActive,    // "attention.active": 1 from a look's start event to its end event (GPIO level)
+	AttentionStarted,   // "attention.started": 1 on the frame a start event is reported
+	AttentionEnded,     // "attention.ended": 1 on the frame an end event is reported
+	AttentionDuration,  // "attention.duration_ms": the active or just ended look's duration
+	AttentionScreenX,   // "attention.screen_x": mm from the screen's left edge; valid where the ray meets it
+	AttentionScreenY,   // "attention.screen_y": mm from its top edge
+	AttentionLooks,     // "attention.looks": looks started since gazed started
 };
 
 struct ResultFieldInfo {

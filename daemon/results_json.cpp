@@ -109,6 +109,23 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 			line.add("}");
 		}
 	}
+	// [attention] (docs/ATTENTION.md), on every frame while it runs.
+	const algo::AttentionResult &a = r.attention;
+	if (a.enabled) {
+		line.add(",\"attention\":{\"looking\":%s,\"active\":%s,\"started\":%s,\"ended\":%s,"
+			 "\"look\":%llu",
+			 a.looking ? "true" : "false", a.active ? "true" : "false",
+			 a.started ? "true" : "false", a.ended ? "true" : "false",
+			 static_cast<unsigned long long>(a.look));
+		if (a.active || a.ended)
+			line.add(",\"start_t_ns\":%lld,\"duration_ms\":%.1f",
+				 static_cast<long long>(a.start_t_ns), finite(a.duration_ms));
+		if (a.ended)
+			line.add(",\"end_t_ns\":%lld", static_cast<long long>(a.end_t_ns));
+		if (a.point.hit)
+			line.add(",\"screen_mm\":[%.1f,%.1f]", finite(a.point.x_mm), finite(a.point.y_mm));
+		line.add("}");
+	}
 	line.add("}\n");
 	return line.finish();
 }

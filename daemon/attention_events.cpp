@@ -1,0 +1,203 @@
+#include "daemon/attention_events.h"
+
+#include <cerrno>
+#include <cstdarg>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include "daemon/log.h"
+#include "daemon/mqtt_publisher.h"
+
+namespace gazed::daemon {
+
+namespace {
+
+double finite(double v) { return v == v && v - v == 0.0 ? v : 0.0; }
+
+struct Line {
+	char *out;
+	std::size_t capacity;
+	std::size_t length = 0;
+	bool overflow = false;
+	void add(const char *format, ...) __attribute__((format(printf, 2, 3)))
+	{
+		if (overflow)
+			return;
+		va_list args;
+		va_start(args, format);
+		const int n = std::vsnprintf(out + length, capacity - length, format, args);
+		va_end(args);
+		if (n < 0 || std::size_t(n) >= capacity - length)
+			overflow = true;
+		else
+			length += std::size_t(n);
+	}
+};
+
+std::int64_t realtime_ms()
+{
+	timespec ts{};
+	clock_gettime(CLOCK_REALTIME, &ts);
+	return std::int64_t(ts.tv_sec) * 1000 + ts.tv_nsec / 1000000;
+}
+
+} // namespace
+
+const char *attention_event_subtopic(int which)
+{
+	switch (which) {
+	case 0: return "event/attention/start";
+	case 1: return "event/attention/end";
+	default: return "event/attention/counts";
+	}
+}
+
+std::size_t format_attention_event(const algo::FrameResult &frame, int which, std::uint64_t seq,
+				   std::int64_t frame_unix_ms, algo::AttentionSource source,
+				   char *out, std::size_t capacity)
+{
+	const algo::AttentionResult &a = frame.attention;
+	Line line{ out, capacity };
+	// Wall time of an event that happened at t (ns, the frame clock).
+	auto unix_ms = [&](std::int64_t t) { return frame_unix_ms - (frame.t_ns - t) / 1000000; };
+	const unsigned long long s = seq;
+	if (which == 0 && a.started) {
+		line.add("{\"seq\":%llu,\"type\":\"attention_start\",\"look\":%llu,\"source\":\"%s\","
+			 "\"t_ns\":%lld,\"frame\":%llu,\"unix_ms\":%lld,\"confirmed_t_ns\":%lld,"
+			 "\"confirmed_frame\":%llu",
+			 s, (unsigned long long)a.look, algo::attention_source_name(source),
+			 (long long)a.start_t_ns, (unsigned long long)a.start_frame,
+			 (long long)unix_ms(a.start_t_ns), (long long)frame.t_ns,
+			 (unsigned long long)frame.frame);
+		if (a.point.hit)
+			line.add(",\"screen_mm\":[%.1f,%.1f]", finite(a.point.x_mm), finite(a.point.y_mm));
+		line.add("}");
+	} else if (which == 1 && a.ended) {
+		line.add("{\"seq\":%llu,\"type\":\"attention_end\",\"look\":%llu,\"source\":\"%s\","
+			 "\"t_ns\":%lld,\"frame\":%llu,\"unix_ms\":%lld,\"start_t_ns\":%lld,"
+			 "\"start_frame\":%llu,\"duration_ms\":%.1f,\"reported_t_ns\":%lld,"
+			 "\"reported_frame\":%llu}",
+			 s, (unsigned long long)a.look, algo::attention_source_name(source),
+			 (long long)a.end_t_ns, (unsigned long long)a.end_frame,
+			 (long long)unix_ms(a.end_t_ns), (long long)a.start_t_ns,
+			 (unsigned long long)a.start_frame, finite(a.duration_ms), (long long)frame.t_ns,
+			 (unsigned long long)frame.frame);
+	} else if (which == 2 && a.counts) {
+		// One tracked face: people_looking is that face's state, 0 or 1.
+		line.add("{\"seq\":%llu,\"type\":\"attention_counts\",\"source\":\"%s\","
+			 "\"period_start_t_ns\":%lld,\"period_end_t_ns\":%lld,\"unix_ms\":%lld,"
+			 "\"looks_started\":%u,\"looks_ended\":%u,\"dwell_ms\":%.1f,\"looking\":%s,"
+			 "\"people_looking\":%d,\"people_counted\":\"tracked_face\","
+			 "\"total_looks\":%llu,\"total_dwell_ms\":%.1f}",
+			 s, algo::attention_source_name(source), (long long)a.period_start_t_ns,
+			 (long long)a.period_end_t_ns, (long long)frame_unix_ms, a.period_started,
+			 a.period_ended, finite(a.period_dwell_ms), a.active ? "true" : "false",
+			 a.active ? 1 : 0, (unsigned long long)a.total_looks, finite(a.total_dwell_ms));
+	} else {
+		return 0;
+	}
+	return line.overflow ? 0 : line.length;
+}
+
+AttentionEvents::~AttentionEvents() { close(); }
+
+bool AttentionEvents::open(const AttentionSettings &settings, const algo::ScreenGeometry &screen,
+			   MqttPublisher *mqtt, std::string &error)
+{
+	close();
+	settings_ = settings;
+	attention_.configure(settings.algo, screen);
+	mqtt_ = settings.mqtt ? mqtt : nullptr;
+	if (settings.events == "-") {
+		fd_ = STDOUT_FILENO;
+		own_fd_ = false;
+	} else if (!settings.events.empty()) {
+		fd_ = ::open(settings.events.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+		if (fd_ < 0) {
+			error = "attention.events: cannot open " + settings.events + ": " +
+				std::strerror(errno);
+			return false;
+		}
+		own_fd_ = true;
+	}
+	open_ = true;
+	GAZED_LOG_INFO("attention: source %s, margin %.0f mm, min look %d ms, grace %d ms, "
+		       "counts every %.0f s, events to %s%s",
+		       algo::attention_source_name(settings.algo.source), settings.algo.margin_mm,
+		       settings.algo.min_look_ms, settings.algo.end_grace_ms, settings.algo.period_s,
+		       settings.events.empty() ? "(no file)" : settings.events.c_str(),
+		       mqtt_ ? " and mqtt" : "");
+	return true;
+}
+
+void AttentionEvents::close()
+{
+	if (own_fd_ && fd_ >= 0)
+		::close(fd_);
+	fd_ = -1;
+	own_fd_ = false;
+	open_ = false;
+}
+
+void AttentionEvents::update(algo::FrameResult &result)
+{
+	if (!open_)
+		return;
+	attention_.update(result, result.attention);
+	const algo::AttentionResult &a = result.attention;
+	// An end and a start cannot share a frame (a new look needs min_look_ms),
+	// but the order is end, start, counts should they ever.
+	if (a.ended)
+		emit(result, 1);
+	if (a.started)
+		emit(result, 0);
+	if (a.counts)
+		emit(result, 2);
+}
+
+void AttentionEvents::emit(const algo::FrameResult &result, int which)
+{
+	const std::size_t n = format_attention_event(result, which, seq_, realtime_ms(),
+						     settings_.algo.source, line_, sizeof(line_) - 1);
+	if (n == 0)
+		return;
+	++seq_;
+	(which == 0 ? starts_ : which == 1 ? ends_ : counts_)++;
+#if GAZED_WITH_MQTT
+	if (mqtt_ && !mqtt_->publish(attention_event_subtopic(which), std::string_view(line_, n)))
+		++mqtt_refused_;
+#endif
+	if (fd_ >= 0) {
+		line_[n] = '\n';
+		std::size_t done = 0;
+		while (done < n + 1) {
+			const ssize_t w = ::write(fd_, line_ + done, n + 1 - done);
+			if (w < 0 && errno == EINTR)
+				continue;
+			if (w <= 0) {
+				if (write_errors_++ == 0)
+					GAZED_LOG_WARN("attention.events: write to %s failed: %s",
+						       settings_.events.c_str(), std::strerror(errno));
+				break;
+			}
+			done += std::size_t(w);
+		}
+	}
+}
+
+std::string AttentionEvents::summary() const
+{
+	char s[256];
+	std::snprintf(s, sizeof(s),
+		      "attention: %llu looks started, %llu ended, %llu counts events; %llu write errors, "
+		      "%llu refused or pushed out by mqtt",
+		      (unsigned long long)starts_, (unsigned long long)ends_,
+		      (unsigned long long)counts_, (unsigned long long)write_errors_,
+		      (unsigned long long)mqtt_refused_);
+	return s;
+}
+
+} // namespace gazed::daemon
