@@ -131,6 +131,15 @@ std::vector<Expected> expected_events(const std::string &events, const std::stri
 	return out;
 }
 
+int file_lines(const std::string &path)
+{
+	std::ifstream in(path);
+	int n = 0;
+	for (std::string line; std::getline(in, line);)
+		++n;
+	return n;
+}
+
 class MqttAttentionDaemon : public ::testing::Test {
 protected:
 	void SetUp() override
@@ -236,7 +245,9 @@ TEST_F(MqttAttentionDaemon, BrokerRestartMidStreamLosesNoEventWithinTheBound)
 		<< "no start event; see " << log_;
 	const std::size_t before = sub->messages().size();
 	broker_.stop();
+	const int written_at_stop = file_lines(events_);
 	std::this_thread::sleep_for(4s);
+	const int written_while_away = file_lines(events_) - written_at_stop;
 	ASSERT_TRUE(broker_.start(dir_));
 	ASSERT_EQ(wait_exit(gazed), 0) << "see " << log_;
 	const std::vector<Expected> expected = expected_events(events_, "gazed/kiosk-restart");
@@ -257,12 +268,13 @@ TEST_F(MqttAttentionDaemon, BrokerRestartMidStreamLosesNoEventWithinTheBound)
 		received += m.topic.rfind(base, 0) == 0;
 	for (const Expected &e : expected)
 		EXPECT_TRUE(got.count(e.seq)) << "lost: " << e.payload;
-	const std::string summary = log_line("mqtt: ");
+	const std::string summary = log_line(" queued, ");
 	EXPECT_NE(summary.find(" 0 dropped"), std::string::npos) << summary;
-	std::printf("mqtt restart: %zu events (%zu received before the stop), %d received, %zu distinct, "
-		    "%zu lost, %d repeats\ngazed: %s\n",
-		    expected.size(), before, received, got.size(), expected.size() - got.size(),
-		    received - int(got.size()), summary.c_str());
+	EXPECT_GT(written_while_away, 0) << "no event happened while the broker was away";
+	std::printf("mqtt restart: %zu events (%zu messages received before the stop, %d events while the "
+		    "broker was away), %d received, %zu distinct, %zu lost, %d repeats\ngazed: %s\n",
+		    expected.size(), before, written_while_away, received, got.size(),
+		    expected.size() - got.size(), received - int(got.size()), summary.c_str());
 }
 
 TEST_F(MqttAttentionDaemon, BeyondTheBoundDropsAreCounted)
@@ -270,35 +282,38 @@ TEST_F(MqttAttentionDaemon, BeyondTheBoundDropsAreCounted)
 	auto sub = std::make_unique<Subscriber>(broker_.port(), "att-sub-bound");
 	ASSERT_TRUE(sub->start());
 	broker_.stop();
-	// Broker away for the first 10 s of the 14 s replay, a 5-event buffer, counts every 0.5 s: the
-	// newest 5 are kept, the rest dropped and counted; they arrive once the
-	// broker is back before gazed stops.
+	// Broker away until gazed has written 12 events, a 5-event buffer,
+	// counts every 0.5 s: the oldest are dropped and counted, the newest 5
+	// and all later ones arrive.
 	const pid_t gazed = start_gazed("kiosk-bound", 5, 0.5, true);
-	std::this_thread::sleep_for(10s);
+	ASSERT_TRUE(wait_for([&] { return file_lines(events_) >= 12; }, 60s)) << "see " << log_;
+	const int while_away = file_lines(events_);
 	ASSERT_TRUE(broker_.start(dir_));
 	ASSERT_EQ(wait_exit(gazed), 0) << "see " << log_;
 	const std::vector<Expected> expected = expected_events(events_, "gazed/kiosk-bound");
-	const std::string summary = log_line("mqtt: ");
+	const std::string summary = log_line(" queued, ");
 	unsigned long long queued = 0, acked = 0, dropped = 0;
 	ASSERT_EQ(std::sscanf(summary.c_str() + summary.find("mqtt: "), "mqtt: %llu queued, %llu acknowledged, %llu dropped",
 			      &queued, &acked, &dropped), 3) << summary;
 	EXPECT_EQ(queued, expected.size());
-	EXPECT_GT(dropped, 0u);
+	EXPECT_GE(dropped, (unsigned long long)(while_away - 5)) << summary;
 	EXPECT_EQ(acked + dropped, queued) << summary;
 	const std::string base = "gazed/kiosk-bound/event/attention/";
-	wait_for([&] {
-		int n = 0;
-		for (const Message &m : sub->messages())
-			n += m.topic.rfind(base, 0) == 0;
-		return n >= int(acked);
-	}, 10s);
-	std::set<int> got;
-	for (const Message &m : sub->messages()) {
-		int seq = -1;
-		if (m.topic.rfind(base, 0) == 0 && std::sscanf(m.payload.c_str(), "{\"seq\":%d", &seq) == 1)
-			got.insert(seq);
-	}
-	EXPECT_EQ(got.size(), acked);
-	std::printf("mqtt bound: %zu events, %llu dropped and counted, %zu received\n", expected.size(), dropped,
-		    got.size());
+	auto received = [&] {
+		std::set<int> got;
+		for (const Message &m : sub->messages()) {
+			int seq = -1;
+			if (m.topic.rfind(base, 0) == 0 && std::sscanf(m.payload.c_str(), "{\"seq\":%d", &seq) == 1)
+				got.insert(seq);
+		}
+		return got;
+	};
+	wait_for([&] { return received().size() >= acked; }, 10s);
+	const std::set<int> got = received();
+	// Exactly the oldest `dropped` are missing.
+	for (const Expected &e : expected)
+		EXPECT_EQ(got.count(e.seq) == 1, e.seq >= int(dropped)) << "seq " << e.seq;
+	std::printf("mqtt bound: %zu events, %d written while the broker was away, buffer 5: %llu dropped "
+		    "and counted, %zu received\ngazed: %s\n",
+		    expected.size(), while_away, dropped, got.size(), summary.c_str());
 }
