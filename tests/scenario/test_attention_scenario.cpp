@@ -54,13 +54,17 @@ struct DaemonRun {
 	std::vector<Look> looks;
 	std::vector<int> looking;              // per frame, -1 no attention object
 	int event_lines = 0;
+	int gpio_rises = 0, gpio_falls = 0;    // edges of the level line
 };
 
 bool run_gazed(const Fixture &f, const std::string &name, const AttentionConfig &a,
 	       const ScreenGeometry &screen, DaemonRun &out, std::string &error)
 {
 	const std::string base = f.dir + "/" + name;
-	write_attention_config(base + ".toml", a, screen, base + ".events.jsonl", "");
+	// The GPIO level line follows attention.active (simulated: one line per edge).
+	std::filesystem::remove(base + ".gpio");
+	write_attention_config(base + ".toml", a, screen, base + ".events.jsonl",
+			       "[gpio]\nlevel_line = \"sim:" + base + ".gpio\"\nlevel_field = \"attention.active\"\n");
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + base +
 				".toml --camera replay:" + f.rec + " --results " + base +
 				".results.jsonl > " + base + ".log 2>&1";
@@ -69,6 +73,18 @@ bool run_gazed(const Fixture &f, const std::string &name, const AttentionConfig 
 		return false;
 	}
 	out.looks = event_looks(base + ".events.jsonl", &out.event_lines);
+	// The first line is the level at request time, then one per change.
+	std::ifstream gpio(base + ".gpio");
+	int last = -1;
+	for (std::string line; std::getline(gpio, line);) {
+		long long t = 0;
+		int level = -1;
+		if (std::sscanf(line.c_str(), "%lld %d", &t, &level) != 2)
+			continue;
+		if (last >= 0 && level != last)
+			(level == 1 ? out.gpio_rises : out.gpio_falls)++;
+		last = level;
+	}
 	std::ifstream results(base + ".results.jsonl");
 	for (std::string line; std::getline(results, line);) {
 		const std::size_t at = line.find("\"attention\":{");
@@ -145,6 +161,13 @@ TEST(AttentionScenario, HeadSourceEventsMatchTheTruth)
 	std::string error;
 	ASSERT_TRUE(run_gazed(f, "head", a, screen, run, error)) << error;
 	compare("head", truth, run, truth_looking, true);
+	// The GPIO level rose at each start and fell at each end.
+	int ended = 0;
+	for (const Look &l : run.looks)
+		ended += l.end_frame >= 0;
+	std::printf("head: gpio level line: %d rises, %d falls\n", run.gpio_rises, run.gpio_falls);
+	EXPECT_EQ(run.gpio_rises, int(run.looks.size()));
+	EXPECT_EQ(run.gpio_falls, ended);
 }
 
 // Measured, not asserted: on this recording our gaze is off by 10-25 deg
