@@ -254,26 +254,29 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	}
 	// [mqtt] publisher and [attention] events (docs/ATTENTION.md). The
 	// publisher's own thread talks to the broker; publish() never waits.
+	MqttPublisher *publisher = nullptr;
+#if GAZED_WITH_MQTT
 	auto mqtt = std::make_unique<MqttPublisher>();
 	if (config.mqtt.enabled) {
-#if GAZED_WITH_MQTT
 		if (!mqtt->start(config.mqtt, error)) {
 			GAZED_LOG_ERROR("%s", error.c_str());
 			return kExitConfig;
 		}
+		publisher = mqtt.get();
+	}
 #else
+	if (config.mqtt.enabled) {
 		GAZED_LOG_ERROR("mqtt.enabled = true, but this gazed is built without libmosquitto (GAZED_WITH_MQTT OFF)");
 		return kExitConfig;
-#endif
 	}
+#endif
 	auto attention = std::make_unique<AttentionEvents>();
 	if (config.attention.enabled) {
 		if (config.attention.events == "-" && config.results == "-") {
 			GAZED_LOG_ERROR("attention.events and the results cannot both go to stdout (\"-\")");
 			return kExitConfig;
 		}
-		if (!attention->open(config.attention, config.screen, config.mqtt.enabled ? mqtt.get() : nullptr,
-				     error)) {
+		if (!attention->open(config.attention, config.screen, publisher, error)) {
 			GAZED_LOG_ERROR("%s", error.c_str());
 			return kExitOutput;
 		}
