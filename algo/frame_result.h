@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "algo/gesture_result.h"
+#include "algo/attention_result.h"
 #include "algo/image.h"
 #include "algo/pointer_result.h"
 
@@ -81,6 +82,7 @@ struct FrameResult {
 	GazeResult gaze;
 	PointerResult pointer;                 // [pointer] (algo/pointer.h)
 	GestureResult gestures;                 // the blink switch (algo/blink_gestures.h)
+	AttentionResult attention;             // [attention] (algo/attention.h); enabled false: off
 };
 
 } // namespace gazed::algo

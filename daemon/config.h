@@ -11,6 +11,7 @@
 #include "algo/blink_gestures.h"
 #include "algo/tracker.h"
 #include "daemon/control_config.h"
+#include "daemon/attention_events.h"
 #include "daemon/eye_models.h"
 #include "daemon/gpio_config.h"
 #include "daemon/hid_config.h"
@@ -68,6 +69,9 @@ struct Config {
 	PointerSettings pointer;
 	// [blink] the blink switch's gestures (algo/blink_gestures.h, docs/BLINK_SWITCH.md)
 	algo::BlinkGestureConfig blink;
+
+	// [attention] kiosk attention: looks at the screen (docs/ATTENTION.md)
+	AttentionSettings attention;
 
 	// [daemon]
 	std::int64_t max_frames = 0;          // 0: until the source ends or a signal

@@ -56,6 +56,15 @@ enum class ResultField {
 	GestureEyesOpen,     // "gesture.eyes_open": opened and kept open after a rest
 	GestureAny,          // "gesture.any": any of the above
 	GestureArmed,        // "gesture.armed": closed long enough, reopening now fires (feedback)
+	// [attention] (algo/attention.h); invalid while attention is off.
+	AttentionLooking,   // "attention.looking": 1 on a frame that meets the looking condition
+	AttentionActive,    // "attention.active": 1 from a look's start event to its end event (GPIO level)
+	AttentionStarted,   // "attention.started": 1 on the frame a start event is reported
+	AttentionEnded,     // "attention.ended": 1 on the frame an end event is reported
+	AttentionDuration,  // "attention.duration_ms": the active or just ended look's duration
+	AttentionScreenX,   // "attention.screen_x": mm from the screen's left edge; valid where the ray meets it
+	AttentionScreenY,   // "attention.screen_y": mm from its top edge
+	AttentionLooks,     // "attention.looks": looks started since gazed started
 };
 
 struct ResultFieldInfo {
