@@ -563,8 +563,7 @@ bool parse_config(std::string_view text, const std::string &path, Config &config
 		const toml::table *section_table = section_node.as_table();
 		if (!section_table) {
 			error = where(path, section_node.source()) + ": '" + section +
-				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, pointer, daemon";
-				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, attention, daemon";
+				"' must be a [section]; known sections: camera, tracker, head_pose, eyes, output, hid, gpio, mqtt, screen, pointer, blink, attention, control, profiles, daemon";
 			return false;
 		}
 		for (const auto &[key, node] : *section_table) {

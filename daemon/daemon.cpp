@@ -429,13 +429,14 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		const double process_ms = double(monotonic_ns() - t0) * 1e-6;
 		process_ms_sum += process_ms;
 		summary.max_process_ms = std::max(summary.max_process_ms, process_ms);
+		// Gestures before the sinks, so a completing frame reaches them at
+		// once, and before the pointer, whose calibrate_field may be one.
+		const std::int64_t processed_ns = blink.active() ? monotonic_ns() : 0;
+		blink.update(result);
 		if (pointer->enabled()) {
 			pointer->update(result, gpio.active() ? gpio.stats().button_presses : 0);
 			control.set_calibration(control_calibration(*pointer));
 		}
-		// Gestures before the sinks, so a completing frame reaches them at once.
-		const std::int64_t processed_ns = blink.active() ? monotonic_ns() : 0;
-		blink.update(result);
 		if (attention->active())
 			attention->update(result);
 		if (hid.active())

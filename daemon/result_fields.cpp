@@ -120,6 +120,9 @@ double result_field_value(const algo::FrameResult &result, ResultField field, bo
 	case ResultField::JoystickY:
 		valid = pointer.joystick_valid;
 		return valid ? pointer.joystick_y : 0.0;
+	default:
+		break;
+	}
 	// The blink switch: valid while it runs; a press outlasts a lost face.
 	const algo::GestureResult &gestures = result.gestures;
 	const algo::Gesture pressed = gestures.pressed;
@@ -145,6 +148,9 @@ double result_field_value(const algo::FrameResult &result, ResultField field, bo
 		default: on = gestures.state == algo::GestureState::Armed; break;
 		}
 		return on ? 1.0 : 0.0;
+	}
+	default:
+		break;
 	}
 	// [attention]: valid while it runs.
 	const algo::AttentionResult &attention = result.attention;

@@ -125,6 +125,8 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 				 p.dwell_click ? "true" : "false");
 		if (p.joystick_valid)
 			line.add(",\"joystick\":[%.3f,%.3f]", finite(p.joystick_x), finite(p.joystick_y));
+		line.add("}");
+	}
 	if (r.gestures.state != algo::GestureState::Off) {
 		// The blink switch, with or without a face (a press outlasts it).
 		const algo::GestureResult &g = r.gestures;
@@ -135,6 +137,8 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 			 g.refractory ? "true" : "false", g.count);
 		if (g.fired != algo::Gesture::None)
 			line.add(",\"duration_ms\":%.0f", finite(g.duration_ms));
+		line.add("}");
+	}
 	// [attention] (docs/ATTENTION.md), on every frame while it runs.
 	const algo::AttentionResult &a = r.attention;
 	if (a.enabled) {
