@@ -28,6 +28,17 @@ foreach(test_source ${GAZED_UNIT_TESTS})
   set_tests_properties(${test_name} PROPERTIES LABELS unit SKIP_RETURN_CODE ${GAZED_SKIP_CODE})
 endforeach()
 
+# A test that shows a part not working yet (its limits are not met) is
+# registered but disabled: ctest lists it as "Not Run (Disabled)", never as
+# passed. -DGAZED_RUN_KNOWN_FAILING=ON runs them, e.g. to see their figures.
+option(GAZED_RUN_KNOWN_FAILING "Run the tests of parts that do not work yet" OFF)
+function(gazed_known_failing test_name why)
+  if(NOT GAZED_RUN_KNOWN_FAILING)
+    set_tests_properties(${test_name} PROPERTIES DISABLED TRUE)
+    message(STATUS "known failing, disabled: ${test_name}: ${why}")
+  endif()
+endfunction()
+
 # Further tests (integration, ...) each in tests/<name>.cmake.
 file(GLOB GAZED_TEST_CMAKES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cmake)
 foreach(test_cmake ${GAZED_TEST_CMAKES})

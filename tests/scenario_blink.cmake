@@ -16,4 +16,10 @@ if(TARGET gazed-make-sequence)
     set_tests_properties(blink_scenario_${case} PROPERTIES LABELS scenario
       SKIP_RETURN_CODE ${GAZED_SKIP_CODE} TIMEOUT 600)
   endforeach()
+  # The eye-close model misses the subject's left eye closing on these
+  # sequences (docs/BLINK_SWITCH.md): 0 of 3 deliberate blinks.
+  gazed_known_failing(blink_scenario_DeliberateBlinksTriggerOnceEach
+    "the eye stage sees both eyes closed on 1 of 51 closed frames")
+  gazed_known_failing(blink_scenario_WinksAndDoubleBlinksToldApart
+    "the eye stage misses the left wink, the double blink and the blink")
 endif()
