@@ -138,7 +138,13 @@ bool ShapePredictorModel::validate(std::string &error) const
 AffineTransform2d unnormalizing_transform(const ShapePredictorModel &model, const RectI &box)
 {
 	// dlib passes the corners through vector<float,2>, then solves
-	// m = Q * pinv(P) with Q's columns tl, tr, br.
+	// m = Q * pinv(P) with Q's columns tl, tr, br. dlib (DLIB_USE_BLAS) does
+	// that product in the BLAS's dgemm, compiled code outside our build: the
+	// reference dgemm accumulates C = C + Q(i,l) * pinv(l,j) over l, and
+	// Debian's arm64 build of it fuses each step into one fmadd (GCC's
+	// default -ffp-contract=fast on aarch64), while x86-64's baseline has no
+	// FMA and rounds product and sum apart. We build with -ffp-contract=off,
+	// so the fused steps are written out where the BLAS fuses.
 	const double qx[3] = { static_cast<float>(box.left), static_cast<float>(box.right),
 			       static_cast<float>(box.right) };
 	const double qy[3] = { static_cast<float>(box.top), static_cast<float>(box.top),
@@ -148,12 +154,19 @@ AffineTransform2d unnormalizing_transform(const ShapePredictorModel &model, cons
 	double my[3];
 	for (int c = 0; c < 3; ++c) {
 		double sx = qx[0] * pinv[c];
+		double sy = qy[0] * pinv[c];
+#if defined(__aarch64__)
+		sx = std::fma(qx[1], pinv[3 + c], sx);
+		sx = std::fma(qx[2], pinv[6 + c], sx);
+		sy = std::fma(qy[1], pinv[3 + c], sy);
+		sy = std::fma(qy[2], pinv[6 + c], sy);
+#else
 		sx += qx[1] * pinv[3 + c];
 		sx += qx[2] * pinv[6 + c];
-		mx[c] = sx;
-		double sy = qy[0] * pinv[c];
 		sy += qy[1] * pinv[3 + c];
 		sy += qy[2] * pinv[6 + c];
+#endif
+		mx[c] = sx;
 		my[c] = sy;
 	}
 	AffineTransform2d t;
