@@ -120,6 +120,8 @@ void ControlSession::after_frame(const hal::FrameView &frame, const algo::FrameR
 				 const GpioOutputs &gpio, std::uint64_t skipped_frames)
 {
 	const std::int64_t now = monotonic_ns();
+	hid_ = &hid;
+	gpio_ = &gpio;
 	if (recording_.is_open()) {
 		const std::size_t length = format_result_line(result, record_line_, sizeof(record_line_));
 		std::string error;
@@ -241,6 +243,10 @@ void ControlSession::apply_command()
 		break;
 	}
 	copy_settings();
+	if (hid_)
+		status_.hid_active = hid_->active();
+	if (gpio_)
+		status_.gpio_active = gpio_->active();
 	server_.publish(status_);
 	server_.answer(std::move(reply));
 }

@@ -82,6 +82,10 @@ private:
 	ReloadHandler reload_;
 	OutputsHandler outputs_;
 	CalibrateHandler calibrate_;
+	// The outputs after_frame last saw: a reply to `profile` shows whether
+	// they are on now, not one frame later.
+	const HidOutput *hid_ = nullptr;
+	const GpioOutputs *gpio_ = nullptr;
 	const algo::Tracker *tracker_ = nullptr;
 	ControlStatus status_;
 	std::int64_t start_ns_ = 0;

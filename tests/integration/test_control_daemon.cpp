@@ -81,6 +81,7 @@ protected:
 			   "# a stricter tracker\n[tracker]\nmin_fit_quality = 0.77\nmin_face_px = 41\n");
 		write_text(dir_ + "/profiles/lamp.toml", "[gpio]\nlevel_line = \"sim:" + dir_ +
 							     "/level.txt\"\nlevel_field = \"face\"\n");
+		write_text(dir_ + "/profiles/pointer.toml", "[pointer]\nenabled = true\nsource = \"head\"\n");
 		write_text(dir_ + "/profiles/broken.toml", "[tracker]\nmin_fit_quality = 0.5\nmin_face_pix = 41\n");
 		// A stale socket file, as a killed gazed leaves it: replaced at start.
 		{
@@ -378,11 +379,26 @@ TEST_F(ControlDaemon, RecordOneSecondMakesAReplayableRecording)
 	EXPECT_NE(r.err.find("max_record_seconds = 10"), std::string::npos) << r.err;
 }
 
-TEST_F(ControlDaemon, CalibrateSaysItIsNotAvailable)
+// calibrate starts the pointer's calibration; with the pointer off it says so.
+TEST_F(ControlDaemon, CalibrateStartsThePointerCalibration)
 {
-	const CommandResult r = ctl("calibrate");
+	CommandResult r = ctl("calibrate");
 	EXPECT_EQ(r.exit_code, 1);
-	EXPECT_NE(r.err.find("calibration not available"), std::string::npos) << r.err;
+	EXPECT_NE(r.err.find("the pointer is off"), std::string::npos) << r.err;
+	EXPECT_EQ(status()["calibration"]["state"].get<std::string>(), "none");
+
+	r = ctl("profile pointer");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	r = ctl("calibrate");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	std::string state;
+	for (int i = 0; i < 50 && state != "running"; ++i) {
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+		state = status()["calibration"]["state"].get<std::string>();
+	}
+	EXPECT_EQ(state, "running");
+	r = ctl("profile default");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
 }
 
 TEST_F(ControlDaemon, GarbageIsAnsweredWithAnErrorAndGazedRunsOn)
