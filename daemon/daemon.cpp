@@ -355,12 +355,13 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 	control.set_outputs_handler([&](const Config &fresh, std::string &message) {
 		bool ok = switch_outputs(fresh, config, hid, gpio, message);
 		// The new profile's pointer settings and calibration.
+		const PointerSettings settings = pointer_settings(fresh);
 		std::string why;
-		if (!pointer->configure(pointer_settings(fresh), fresh.screen, why)) {
+		if (!pointer->configure(settings, fresh.screen, why)) {
 			message += (message.empty() ? "" : "; ") + why;
 			ok = false;
 		} else {
-			config.pointer = pointer_settings(fresh);
+			config.pointer = settings;
 			config.screen = fresh.screen;
 		}
 		return ok;
