@@ -24,87 +24,18 @@
 
 #include "tests/support/attention_scenario.h"
 #include "tests/support/mosquitto_broker.h"
+#include "tests/support/mqtt_subscriber.h"
 
 namespace {
 
 using namespace std::chrono_literals;
 using namespace gazed::test;
 
-struct Message {
-	std::string topic;
-	std::string payload;
-	bool retained = false;
-};
+using Message = MqttMessage;
 
-template <typename Pred>
-bool wait_for(Pred pred, std::chrono::milliseconds timeout)
-{
-	const auto deadline = std::chrono::steady_clock::now() + timeout;
-	while (std::chrono::steady_clock::now() < deadline) {
-		if (pred())
-			return true;
-		std::this_thread::sleep_for(10ms);
-	}
-	return pred();
-}
-
-// A subscriber to gazed/# on its own libmosquitto thread; persistent: the
-// broker keeps its queue across its own restart.
-class Subscriber {
-public:
-	Subscriber(int port, const std::string &id) : port_(port)
-	{
-		mosquitto_lib_init();
-		mosq_ = mosquitto_new(id.c_str(), false, this);
-		mosquitto_int_option(mosq_, MOSQ_OPT_PROTOCOL_VERSION, MQTT_PROTOCOL_V311);
-		mosquitto_reconnect_delay_set(mosq_, 1, 1, false);
-		mosquitto_connect_callback_set(mosq_, [](mosquitto *m, void *, int rc) {
-			if (rc == 0)
-				mosquitto_subscribe(m, nullptr, "gazed/#", 1);
-		});
-		mosquitto_subscribe_callback_set(mosq_, [](mosquitto *, void *self, int, int, const int *) {
-			static_cast<Subscriber *>(self)->subscribed_ = true;
-		});
-		mosquitto_message_callback_set(mosq_, [](mosquitto *, void *self, const mosquitto_message *m) {
-			auto *s = static_cast<Subscriber *>(self);
-			std::lock_guard lock(s->mutex_);
-			s->messages_.push_back({ m->topic,
-						 std::string(static_cast<const char *>(m->payload), std::size_t(m->payloadlen)),
-						 m->retain });
-		});
-	}
-	~Subscriber()
-	{
-		mosquitto_disconnect(mosq_);
-		mosquitto_loop_stop(mosq_, true);
-		mosquitto_destroy(mosq_);
-	}
-	bool start()
-	{
-		if (mosquitto_connect(mosq_, "127.0.0.1", port_, 5) != MOSQ_ERR_SUCCESS)
-			return false;
-		mosquitto_loop_start(mosq_);
-		return wait_for([this] { return subscribed_.load(); }, 5s);
-	}
-	std::vector<Message> messages()
-	{
-		std::lock_guard lock(mutex_);
-		return messages_;
-	}
-	bool has(const std::string &topic, const std::string &needle)
-	{
-		for (const Message &m : messages())
-			if (m.topic == topic && m.payload.find(needle) != std::string::npos)
-				return true;
-		return false;
-	}
-
-private:
-	int port_;
-	mosquitto *mosq_ = nullptr;
-	std::atomic<bool> subscribed_{ false };
-	std::mutex mutex_;
-	std::vector<Message> messages_;
+// Persistent: the broker keeps its queue across its own restart.
+struct Subscriber : MqttSubscriber {
+	Subscriber(int port, const std::string &id) : MqttSubscriber(port, id, true) {}
 };
 
 // An event line of the file and the topic it must arrive on.
@@ -214,7 +145,7 @@ TEST_F(MqttAttentionDaemon, EventsArriveWithTheDocumentedTopicsAndPayloads)
 	for (const Expected &e : expected)
 		kinds.insert(e.topic);
 	EXPECT_EQ(kinds.size(), 3u) << "start, end and counts";
-	ASSERT_TRUE(wait_for([&] { return sub.messages().size() >= expected.size() + 2; }, 10s));
+	ASSERT_TRUE(wait_until([&] { return sub.messages().size() >= expected.size() + 2; }, 10s));
 	const std::vector<Message> got = sub.messages();
 	for (const Expected &e : expected) {
 		bool found = false;
@@ -224,7 +155,7 @@ TEST_F(MqttAttentionDaemon, EventsArriveWithTheDocumentedTopicsAndPayloads)
 	}
 	// Online after connecting, offline on the clean stop, both retained.
 	EXPECT_TRUE(sub.has("gazed/kiosk-att/status", "\"state\":\"online\""));
-	EXPECT_TRUE(wait_for([&] { return sub.has("gazed/kiosk-att/status", "\"reason\":\"stopped\""); }, 5s));
+	EXPECT_TRUE(wait_until([&] { return sub.has("gazed/kiosk-att/status", "\"reason\":\"stopped\""); }, 5s));
 	// Payloads: the seq first, in order, from 0.
 	for (std::size_t i = 0; i < expected.size(); ++i)
 		EXPECT_EQ(expected[i].seq, int(i));
@@ -241,7 +172,7 @@ TEST_F(MqttAttentionDaemon, BrokerRestartMidStreamLosesNoEventWithinTheBound)
 	// while the broker is away for 4 s.
 	const pid_t gazed = start_gazed("kiosk-restart", 1000, 0.5, true);
 	const std::string base = "gazed/kiosk-restart/event/attention/";
-	ASSERT_TRUE(wait_for([&] { return sub->has(base + "start", "attention_start"); }, 30s))
+	ASSERT_TRUE(wait_until([&] { return sub->has(base + "start", "attention_start"); }, 30s))
 		<< "no start event; see " << log_;
 	const std::size_t before = sub->messages().size();
 	broker_.stop();
@@ -261,7 +192,7 @@ TEST_F(MqttAttentionDaemon, BrokerRestartMidStreamLosesNoEventWithinTheBound)
 		}
 		return seqs;
 	};
-	wait_for([&] { return distinct().size() >= expected.size(); }, 15s);
+	wait_until([&] { return distinct().size() >= expected.size(); }, 15s);
 	const std::set<int> got = distinct();
 	int received = 0;
 	for (const Message &m : sub->messages())
@@ -286,7 +217,7 @@ TEST_F(MqttAttentionDaemon, BeyondTheBoundDropsAreCounted)
 	// counts every 0.5 s: the oldest are dropped and counted, the newest 5
 	// and all later ones arrive.
 	const pid_t gazed = start_gazed("kiosk-bound", 5, 0.5, true);
-	ASSERT_TRUE(wait_for([&] { return file_lines(events_) >= 12; }, 60s)) << "see " << log_;
+	ASSERT_TRUE(wait_until([&] { return file_lines(events_) >= 12; }, 60s)) << "see " << log_;
 	const int while_away = file_lines(events_);
 	ASSERT_TRUE(broker_.start(dir_));
 	ASSERT_EQ(wait_exit(gazed), 0) << "see " << log_;
@@ -308,7 +239,7 @@ TEST_F(MqttAttentionDaemon, BeyondTheBoundDropsAreCounted)
 		}
 		return got;
 	};
-	wait_for([&] { return received().size() >= acked; }, 10s);
+	wait_until([&] { return received().size() >= acked; }, 10s);
 	const std::set<int> got = received();
 	// Exactly the oldest `dropped` are missing.
 	for (const Expected &e : expected)

@@ -21,6 +21,7 @@
 #include "daemon/log.h"
 #include "daemon/mqtt_publisher.h"
 #include "tests/support/mosquitto_broker.h"
+#include "tests/support/mqtt_subscriber.h"
 #include "tests/support/run_command.h"
 
 namespace gazed {
@@ -28,100 +29,8 @@ namespace {
 
 using namespace std::chrono_literals;
 
-struct Message {
-	std::string topic;
-	std::string payload;
-	bool retained = false;
-};
-
-// A test subscriber on its own libmosquitto network thread.
-class Subscriber {
-public:
-	Subscriber(int port, const std::string &id, bool persistent) : port_(port)
-	{
-		mosquitto_lib_init();
-		mosq_ = mosquitto_new(id.c_str(), !persistent, this);
-		mosquitto_int_option(mosq_, MOSQ_OPT_PROTOCOL_VERSION, MQTT_PROTOCOL_V311);
-		mosquitto_reconnect_delay_set(mosq_, 1, 1, false);
-		mosquitto_connect_callback_set(mosq_, [](mosquitto *m, void *self, int rc) {
-			if (rc == 0)
-				mosquitto_subscribe(m, nullptr, "gazed/#", 1);
-			static_cast<Subscriber *>(self)->connected_ = rc == 0;
-		});
-		mosquitto_subscribe_callback_set(mosq_, [](mosquitto *, void *self, int, int, const int *) {
-			static_cast<Subscriber *>(self)->subscribed_ = true;
-		});
-		mosquitto_message_callback_set(mosq_, [](mosquitto *, void *self, const mosquitto_message *m) {
-			auto *s = static_cast<Subscriber *>(self);
-			std::lock_guard lock(s->mutex_);
-			s->messages_.push_back({ m->topic, std::string(static_cast<const char *>(m->payload),
-								      static_cast<std::size_t>(m->payloadlen)),
-						 m->retain });
-		});
-	}
-	~Subscriber()
-	{
-		mosquitto_disconnect(mosq_);
-		mosquitto_loop_stop(mosq_, true);
-		mosquitto_destroy(mosq_);
-	}
-
-	bool start()
-	{
-		if (mosquitto_connect(mosq_, "127.0.0.1", port_, 5) != MOSQ_ERR_SUCCESS)
-			return false;
-		mosquitto_loop_start(mosq_);
-		return wait([this] { return subscribed_.load(); }, 5s);
-	}
-
-	std::vector<Message> messages()
-	{
-		std::lock_guard lock(mutex_);
-		return messages_;
-	}
-
-	// Sequence numbers of the events received on topic, in arrival order.
-	std::vector<int> seqs(const std::string &topic)
-	{
-		std::vector<int> out;
-		for (const Message &m : messages()) {
-			int seq = -1;
-			if (m.topic == topic && std::sscanf(m.payload.c_str(), "{\"seq\":%d", &seq) == 1)
-				out.push_back(seq);
-		}
-		return out;
-	}
-
-	template <typename Pred>
-	static bool wait(Pred pred, std::chrono::milliseconds timeout)
-	{
-		const auto deadline = std::chrono::steady_clock::now() + timeout;
-		while (std::chrono::steady_clock::now() < deadline) {
-			if (pred())
-				return true;
-			std::this_thread::sleep_for(10ms);
-		}
-		return pred();
-	}
-
-	std::atomic<bool> subscribed_{ false };
-
-private:
-	int port_;
-	mosquitto *mosq_ = nullptr;
-	std::atomic<bool> connected_{ false };
-	std::mutex mutex_;
-	std::vector<Message> messages_;
-};
-
-bool has_message(Subscriber &sub, const std::string &topic, const std::string &needle, bool retained_only = false)
-{
-	for (const Message &m : sub.messages())
-		if (m.topic == topic && m.payload.find(needle) != std::string::npos &&
-		    (!retained_only || m.retained))
-			return true;
-	return false;
-}
+using Message = test::MqttMessage;
+using Subscriber = test::MqttSubscriber;
 
 daemon::MqttConfig config_for(int port, const std::string &device, int buffer = 1000)
 {
@@ -176,13 +85,13 @@ TEST_F(MqttBrokerTest, EventsArriveWithDocumentedTopicsPayloadsAndStatus)
 	std::string error;
 	ASSERT_TRUE(publisher.start(config_for(broker_.port(), "kiosk-7"), error)) << error;
 	EXPECT_EQ(publisher.topic_base(), "gazed/kiosk-7");
-	ASSERT_TRUE(Subscriber::wait([&] { return has_message(sub, "gazed/kiosk-7/status", "\"online\""); }, 5s));
+	ASSERT_TRUE(test::wait_until([&] { return sub.has("gazed/kiosk-7/status", "\"online\""); }, 5s));
 
 	constexpr int kEvents = 50;
 	for (int i = 0; i < kEvents; ++i)
 		ASSERT_TRUE(publisher.publish("event/attention", event(i)));
 	ASSERT_TRUE(publisher.wait_all_acknowledged(5000));
-	ASSERT_TRUE(Subscriber::wait([&] { return sub.seqs("gazed/kiosk-7/event/attention").size() >= kEvents; }, 5s));
+	ASSERT_TRUE(test::wait_until([&] { return sub.seqs("gazed/kiosk-7/event/attention").size() >= kEvents; }, 5s));
 
 	// Every event exactly once, in order, byte for byte.
 	std::vector<std::string> payloads;
@@ -202,15 +111,15 @@ TEST_F(MqttBrokerTest, EventsArriveWithDocumentedTopicsPayloadsAndStatus)
 	{
 		Subscriber late(broker_.port(), "test-sub-late", false);
 		ASSERT_TRUE(late.start());
-		EXPECT_TRUE(Subscriber::wait([&] { return has_message(late, "gazed/kiosk-7/status", "\"online\"", true); }, 3s));
+		EXPECT_TRUE(test::wait_until([&] { return late.has("gazed/kiosk-7/status", "\"online\"", true); }, 3s));
 	}
 
 	// A clean stop says offline, retained too.
 	publisher.stop();
-	EXPECT_TRUE(Subscriber::wait([&] { return has_message(sub, "gazed/kiosk-7/status", "\"stopped\""); }, 3s));
+	EXPECT_TRUE(test::wait_until([&] { return sub.has("gazed/kiosk-7/status", "\"stopped\""); }, 3s));
 	Subscriber later(broker_.port(), "test-sub-later", false);
 	ASSERT_TRUE(later.start());
-	EXPECT_TRUE(Subscriber::wait([&] { return has_message(later, "gazed/kiosk-7/status", "\"offline\"", true); }, 3s));
+	EXPECT_TRUE(test::wait_until([&] { return later.has("gazed/kiosk-7/status", "\"offline\"", true); }, 3s));
 
 	// Nothing but status and events was published.
 	for (const Message &m : sub.messages())
@@ -238,12 +147,12 @@ TEST_F(MqttBrokerTest, LastWillSaysOfflineWhenTheDeviceDies)
 	Subscriber sub(broker_.port(), "test-sub-will", false);
 	ASSERT_TRUE(sub.start());
 	ASSERT_EQ(::write(go[1], "x", 1), 1);
-	const bool online = Subscriber::wait([&] { return has_message(sub, "gazed/kiosk-dies/status", "\"online\""); }, 5s);
+	const bool online = test::wait_until([&] { return sub.has("gazed/kiosk-dies/status", "\"online\""); }, 5s);
 	::kill(child, SIGKILL);
 	int status = 0;
 	::waitpid(child, &status, 0);
 	ASSERT_TRUE(online);
-	EXPECT_TRUE(Subscriber::wait([&] { return has_message(sub, "gazed/kiosk-dies/status", "\"connection lost\""); }, 6s));
+	EXPECT_TRUE(test::wait_until([&] { return sub.has("gazed/kiosk-dies/status", "\"connection lost\""); }, 6s));
 	::close(go[0]);
 	::close(go[1]);
 }
@@ -258,7 +167,7 @@ TEST_F(MqttBrokerTest, BrokerRestartMidStreamLosesNothingWithinTheBound)
 	daemon::MqttPublisher publisher;
 	std::string error;
 	ASSERT_TRUE(publisher.start(config_for(broker_.port(), "kiosk-restart"), error)) << error;
-	ASSERT_TRUE(Subscriber::wait([&] { return publisher.stats().connected; }, 5s));
+	ASSERT_TRUE(test::wait_until([&] { return publisher.stats().connected; }, 5s));
 
 	constexpr int kEvents = 300;
 	for (int i = 0; i < kEvents; ++i) {
@@ -266,12 +175,13 @@ TEST_F(MqttBrokerTest, BrokerRestartMidStreamLosesNothingWithinTheBound)
 		if (i == 100) {
 			broker_.stop();
 		}
-		if (i == 200)
+		if (i == 200) {
 			ASSERT_TRUE(broker_.start(dir_));
+		}
 		std::this_thread::sleep_for(5ms);
 	}
 	ASSERT_TRUE(publisher.wait_all_acknowledged(20000)) << "buffered: " << publisher.stats().buffered;
-	ASSERT_TRUE(Subscriber::wait(
+	ASSERT_TRUE(test::wait_until(
 		[&] {
 			const std::vector<int> got = sub->seqs("gazed/kiosk-restart/event/attention");
 			return std::set<int>(got.begin(), got.end()).size() >= kEvents;
@@ -300,10 +210,10 @@ TEST_F(MqttBrokerTest, BeyondTheBoundTheOldestAreDroppedAndCounted)
 	std::string error;
 	constexpr int kBuffer = 20;
 	ASSERT_TRUE(publisher.start(config_for(broker_.port(), "kiosk-bound", kBuffer), error)) << error;
-	ASSERT_TRUE(Subscriber::wait([&] { return publisher.stats().connected; }, 5s));
+	ASSERT_TRUE(test::wait_until([&] { return publisher.stats().connected; }, 5s));
 
 	broker_.stop();
-	ASSERT_TRUE(Subscriber::wait([&] { return !publisher.stats().connected; }, 5s));
+	ASSERT_TRUE(test::wait_until([&] { return !publisher.stats().connected; }, 5s));
 	constexpr int kEvents = 50;
 	int refused = 0;
 	for (int i = 0; i < kEvents; ++i)
@@ -314,7 +224,7 @@ TEST_F(MqttBrokerTest, BeyondTheBoundTheOldestAreDroppedAndCounted)
 
 	ASSERT_TRUE(broker_.start(dir_));
 	ASSERT_TRUE(publisher.wait_all_acknowledged(20000));
-	ASSERT_TRUE(Subscriber::wait(
+	ASSERT_TRUE(test::wait_until(
 		[&] { return sub->seqs("gazed/kiosk-bound/event/attention").size() >= std::size_t(kBuffer); }, 20s));
 	const std::vector<int> got = sub->seqs("gazed/kiosk-bound/event/attention");
 	const std::set<int> distinct(got.begin(), got.end());
