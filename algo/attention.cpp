@@ -27,6 +27,35 @@ void Attention::reset()
 	total_dwell_ms_ = 0.0;
 }
 
+bool Attention::reconfigure(const AttentionConfig &config, const ScreenGeometry &screen,
+			    std::int64_t t_ns, std::uint64_t frame, AttentionResult &out)
+{
+	out = AttentionResult{};
+	out.enabled = true;
+	out.look = looks_;
+	bool ended = false;
+	if (state_ == State::Active) {
+		const std::int64_t end_t = in_gap_ ? gap_t_ns_ : std::max(t_ns, first_t_ns_);
+		add_dwell(end_t);
+		out.ended = true;
+		out.end_t_ns = end_t;
+		out.end_frame = in_gap_ ? gap_frame_ : std::max(frame, first_frame_);
+		out.start_t_ns = first_t_ns_;
+		out.start_frame = first_frame_;
+		out.duration_ms = double(end_t - first_t_ns_) * 1e-6;
+		total_dwell_ms_ += out.duration_ms;
+		++period_ended_;
+		ended = true;
+	}
+	config_ = config;
+	screen_ = screen;
+	state_ = State::Idle;
+	in_gap_ = false;
+	out.total_looks = looks_;
+	out.total_dwell_ms = total_dwell_ms_;
+	return ended;
+}
+
 bool Attention::looking(const FrameResult &frame, ScreenPoint &point) const
 {
 	point = ScreenPoint{};

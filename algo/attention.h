@@ -49,6 +49,14 @@ class Attention {
 public:
 	void configure(const AttentionConfig &config, const ScreenGeometry &screen);
 	void reset();
+	// A live reload's new settings. A confirmed look in progress ends here:
+	// out gets its end (ended, end_t_ns: the first not-looking frame of a
+	// gap that runs, else t_ns, the last frame seen; end_frame alike) and
+	// true is returned; a candidate not yet confirmed is dropped. The look
+	// number, the totals and the counts period go on (the ended look counts
+	// in it), so event consumers see one continuous series.
+	bool reconfigure(const AttentionConfig &config, const ScreenGeometry &screen,
+			 std::int64_t t_ns, std::uint64_t frame, AttentionResult &out);
 	// Fills out (usually &frame.attention) from frame.
 	void update(const FrameResult &frame, AttentionResult &out);
 	// The frame's looking condition alone (no timing); point is the hit.

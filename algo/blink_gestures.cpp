@@ -61,6 +61,13 @@ void BlinkGestures::configure(const BlinkGestureConfig &config)
 	reset();
 }
 
+void BlinkGestures::reconfigure(const BlinkGestureConfig &config)
+{
+	config_ = config;
+	config_.flicker_frames = std::max(config_.flicker_frames, 0);
+	reset();
+}
+
 void BlinkGestures::reset()
 {
 	right_ = Eye();

@@ -50,6 +50,11 @@ class BlinkGestures {
 public:
 	void configure(const BlinkGestureConfig &config);
 	void reset();     // forget everything but the count (as after a lost face)
+	// A live reload's new settings: the closure or double blink in progress
+	// is cancelled (it never fires under half old, half new rules) and both
+	// eyes must be seen open again first; the count, an output press that
+	// runs and the refractory period after the last gesture are kept.
+	void reconfigure(const BlinkGestureConfig &config);
 	GestureResult update(const GestureInput &input);
 	// Reads the eye states of result and stores the output in result.gestures.
 	void update(FrameResult &result) { result.gestures = update(gesture_input(result)); }

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <ctime>
 #include <fcntl.h>
+#include <memory>
+#include <tuple>
 #include <unistd.h>
 
 #include "daemon/log.h"
@@ -104,25 +106,34 @@ std::size_t format_attention_event(const algo::FrameResult &frame, int which, st
 
 AttentionEvents::~AttentionEvents() { close(); }
 
+bool AttentionEvents::open_events(const std::string &events, int &fd, bool &own,
+				  std::string &error)
+{
+	fd = -1;
+	own = false;
+	if (events == "-") {
+		fd = STDOUT_FILENO;
+	} else if (!events.empty()) {
+		fd = ::open(events.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+		if (fd < 0) {
+			error = "attention.events: cannot open " + events + ": " + std::strerror(errno);
+			return false;
+		}
+		own = true;
+	}
+	return true;
+}
+
 bool AttentionEvents::open(const AttentionSettings &settings, const algo::ScreenGeometry &screen,
 			   MqttPublisher *mqtt, std::string &error)
 {
 	close();
 	settings_ = settings;
+	screen_ = screen;
 	attention_.configure(settings.algo, screen);
 	mqtt_ = settings.mqtt ? mqtt : nullptr;
-	if (settings.events == "-") {
-		fd_ = STDOUT_FILENO;
-		own_fd_ = false;
-	} else if (!settings.events.empty()) {
-		fd_ = ::open(settings.events.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-		if (fd_ < 0) {
-			error = "attention.events: cannot open " + settings.events + ": " +
-				std::strerror(errno);
-			return false;
-		}
-		own_fd_ = true;
-	}
+	if (!open_events(settings.events, fd_, own_fd_, error))
+		return false;
 	open_ = true;
 	GAZED_LOG_INFO("attention: source %s, margin %.0f mm, min look %d ms, grace %d ms, "
 		       "counts every %.0f s, events to %s%s",
@@ -130,6 +141,65 @@ bool AttentionEvents::open(const AttentionSettings &settings, const algo::Screen
 		       settings.algo.min_look_ms, settings.algo.end_grace_ms, settings.algo.period_s,
 		       settings.events.empty() ? "(no file)" : settings.events.c_str(),
 		       mqtt_ ? " and mqtt" : "");
+	return true;
+}
+
+bool AttentionEvents::reconfigure(const AttentionSettings &settings,
+				  const algo::ScreenGeometry &screen, MqttPublisher *mqtt,
+				  std::string &error)
+{
+	if (!open_)
+		return !settings.enabled || open(settings, screen, mqtt, error);
+	// The new file first: if it cannot be opened, nothing changes.
+	const bool new_file = settings.enabled && settings.events != settings_.events;
+	int fd = -1;
+	bool own = false;
+	if (new_file && !open_events(settings.events, fd, own, error))
+		return false;
+	const algo::AttentionConfig &a = settings_.algo, &b = settings.algo;
+	const algo::ScreenGeometry &s = screen_, &t = screen;
+	const bool same_rules =
+		std::tie(a.source, a.margin_mm, a.eyes_open, a.min_look_ms, a.end_grace_ms,
+			 a.period_s) ==
+			std::tie(b.source, b.margin_mm, b.eyes_open, b.min_look_ms, b.end_grace_ms,
+				 b.period_s) &&
+		std::tie(s.width_mm, s.height_mm, s.width_px, s.height_px, s.centre_mm, s.tilt_deg) ==
+			std::tie(t.width_mm, t.height_mm, t.width_px, t.height_px, t.centre_mm,
+				 t.tilt_deg);
+	if (!same_rules || !settings.enabled) {
+		// Not per frame: a reload may allocate.
+		auto frame = std::make_unique<algo::FrameResult>();
+		frame->t_ns = last_t_ns_;
+		frame->frame = last_frame_;
+		if (attention_.reconfigure(b, screen, last_t_ns_, last_frame_, frame->attention)) {
+			emit(*frame, 1);
+			GAZED_LOG_INFO("attention: look %llu ended by the reload (%.0f ms)",
+				       (unsigned long long)frame->attention.look,
+				       frame->attention.duration_ms);
+		}
+	}
+	if (!settings.enabled) {
+		close();
+		settings_ = settings;
+		GAZED_LOG_INFO("attention: off");
+		return true;
+	}
+	if (new_file) {
+		if (own_fd_ && fd_ >= 0)
+			::close(fd_);
+		fd_ = fd;
+		own_fd_ = own;
+	}
+	settings_ = settings;
+	screen_ = screen;
+	mqtt_ = settings.mqtt ? mqtt : nullptr;
+	GAZED_LOG_INFO("attention: reconfigured: source %s, margin %.0f mm, min look %d ms, grace %d "
+		       "ms, counts every %.0f s, events to %s%s; %s",
+		       algo::attention_source_name(b.source), b.margin_mm, b.min_look_ms,
+		       b.end_grace_ms, b.period_s,
+		       settings.events.empty() ? "(no file)" : settings.events.c_str(),
+		       mqtt_ ? " and mqtt" : "",
+		       same_rules ? "a look in progress goes on" : "new look rules from now");
 	return true;
 }
 
@@ -147,6 +217,8 @@ void AttentionEvents::update(algo::FrameResult &result)
 	if (!open_)
 		return;
 	attention_.update(result, result.attention);
+	last_t_ns_ = result.t_ns;
+	last_frame_ = result.frame;
 	const algo::AttentionResult &a = result.attention;
 	// An end and a start cannot share a frame (a new look needs min_look_ms),
 	// but the order is end, start, counts should they ever.

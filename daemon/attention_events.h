@@ -40,6 +40,16 @@ public:
 	bool open(const AttentionSettings &settings, const algo::ScreenGeometry &screen,
 		  MqttPublisher *mqtt, std::string &error);
 	void close();
+	// A reload's or a profile's new [attention]/[screen] (docs/ATTENTION.md
+	// "Reload"). Look rules (source, margin, eyes_open, min_look_ms,
+	// end_grace_ms, period_s) and screen unchanged: a look in progress goes
+	// on, only the events file or the MQTT choice change. Changed, or
+	// attention turned off: a look in progress ends at the last frame with
+	// its end event (to the outputs its start went to); the look numbers,
+	// totals and counts period go on. Turned on: as open(). A new events
+	// file that cannot be opened: false with the error, nothing changed.
+	bool reconfigure(const AttentionSettings &settings, const algo::ScreenGeometry &screen,
+			 MqttPublisher *mqtt, std::string &error);
 	bool active() const { return open_; }
 	// Fills result.attention and emits its events.
 	void update(algo::FrameResult &result);
@@ -51,10 +61,15 @@ public:
 
 private:
 	void emit(const algo::FrameResult &result, int which);
+	// "-": stdout; "": none; else the file, created or truncated.
+	static bool open_events(const std::string &events, int &fd, bool &own, std::string &error);
 
 	bool open_ = false;
 	AttentionSettings settings_;
+	algo::ScreenGeometry screen_;
 	algo::Attention attention_;
+	std::int64_t last_t_ns_ = 0;          // the last frame update() saw
+	std::uint64_t last_frame_ = 0;
 	MqttPublisher *mqtt_ = nullptr;
 	int fd_ = -1;
 	bool own_fd_ = false;

@@ -24,6 +24,25 @@ void BlinkSwitch::configure(const algo::BlinkGestureConfig &config)
 			       config.press_ms);
 }
 
+void BlinkSwitch::reconfigure(const algo::BlinkGestureConfig &config)
+{
+	const bool was_on = config_.enabled;
+	config_ = config;
+	detector_.reconfigure(config);
+	if (was_on || config.enabled)
+		GAZED_LOG_INFO("blink: reconfigured (switch %s): blink %s (%d..%d ms), winks %s (%d..%d "
+			       "ms), double blink %s (%d ms), eyes open %s (rest %d ms, hold %d ms); "
+			       "flicker %d frames, refractory %d ms, press %d ms; a gesture in "
+			       "progress was cancelled",
+			       config.enabled ? "on" : "off", config.blink ? "on" : "off",
+			       config.hold_ms, config.max_ms, config.wink ? "on" : "off",
+			       config.wink_hold_ms, config.wink_max_ms,
+			       config.double_blink ? "on" : "off", config.double_window_ms,
+			       config.eyes_open ? "on" : "off", config.eyes_open_rest_ms,
+			       config.eyes_open_hold_ms, config.flicker_frames, config.refractory_ms,
+			       config.press_ms);
+}
+
 void BlinkSwitch::update(algo::FrameResult &result)
 {
 	if (config_.enabled)

@@ -26,6 +26,12 @@ struct BlinkSwitchStats {
 class BlinkSwitch {
 public:
 	void configure(const algo::BlinkGestureConfig &config);
+	// A reload's new [blink] (docs/BLINK_SWITCH.md "Reload"): a closure or
+	// double blink in progress is cancelled, never fired half old, half new;
+	// both eyes must be seen open again before the next one counts. The
+	// gesture count, a press being output and the stats go on. Allocates
+	// nothing; not for the per-frame path all the same.
+	void reconfigure(const algo::BlinkGestureConfig &config);
 	bool active() const { return config_.enabled; }
 	// After processing: fills result.gestures.
 	void update(algo::FrameResult &result);

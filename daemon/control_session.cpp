@@ -108,11 +108,61 @@ void ControlSession::close()
 
 void ControlSession::copy_settings()
 {
-	copy_text(status_.profile, config_->profiles.active.c_str());
-	copy_text(status_.log_level, log_level_name(config_->log_level));
-	status_.min_fit_quality = config_->tracker.min_fit_quality;
-	status_.min_face_px = config_->tracker.min_face_px;
-	status_.eyes_enabled = config_->eyes.enabled;
+	const Config &c = *config_;
+	copy_text(status_.profile, c.profiles.active.c_str());
+	copy_text(status_.log_level, log_level_name(c.log_level));
+	status_.min_fit_quality = c.tracker.min_fit_quality;
+	status_.min_face_px = c.tracker.min_face_px;
+	status_.eyes_enabled = c.eyes.enabled;
+	status_.blink_enabled = c.blink.enabled;
+	status_.blink_hold_ms = c.blink.hold_ms;
+	status_.blink_max_ms = c.blink.max_ms;
+	status_.blink_wink = c.blink.wink;
+	status_.blink_double_blink = c.blink.double_blink;
+	status_.blink_eyes_open = c.blink.eyes_open;
+	status_.blink_refractory_ms = c.blink.refractory_ms;
+	status_.blink_press_ms = c.blink.press_ms;
+	status_.attention_enabled = c.attention.enabled;
+	copy_text(status_.attention_source, algo::attention_source_name(c.attention.algo.source));
+	status_.attention_margin_mm = c.attention.algo.margin_mm;
+	status_.attention_min_look_ms = c.attention.algo.min_look_ms;
+	status_.attention_end_grace_ms = c.attention.algo.end_grace_ms;
+	status_.pointer_enabled = c.pointer.enabled;
+	copy_text(status_.pointer_source, algo::pointer_source_name(c.pointer.pointer.source));
+}
+
+ReloadOutcome ControlSession::reload(const std::string &profile, std::string &message)
+{
+	ReloadOutcome outcome = ReloadOutcome::Refused;
+	if (!reload_)
+		message = "reload is not available";
+	else
+		outcome = reload_(profile, message);
+	if (outcome == ReloadOutcome::Refused) {
+		message = "reload refused, the running configuration stays: " + message;
+		GAZED_LOG_ERROR("%s", message.c_str());
+	} else if (outcome == ReloadOutcome::Partly) {
+		GAZED_LOG_ERROR("%s", message.c_str());
+	} else {
+		GAZED_LOG_INFO("%s", message.c_str());
+	}
+	// The parts that need a restart, once more as a warning of their own.
+	const std::size_t restart = message.find("; changed but needing a restart: ");
+	if (restart != std::string::npos)
+		GAZED_LOG_WARN("reload: %s", message.c_str() + restart + 2);
+	++status_.reloads;
+	status_.reload_ok = outcome == ReloadOutcome::Applied;
+	copy_text(status_.reload_message, message.c_str());
+	copy_settings();
+	return outcome;
+}
+
+void ControlSession::reload_from_signal()
+{
+	std::string message;
+	reload(config_->profiles.active, message);
+	if (server_.is_open())
+		server_.publish(status_);
 }
 
 void ControlSession::after_frame(const hal::FrameView &frame, const algo::FrameResult &result,
@@ -251,22 +301,14 @@ void ControlSession::apply_command()
 	server_.answer(std::move(reply));
 }
 
-// Reload is config file + active profile: check both parse before the
-// daemon's reload applies them, so a client learns why it failed.
+// Reload: config file + active profile, one path with SIGHUP and profile.
 std::string ControlSession::apply_reload_command()
 {
-	if (config_->source_path.empty())
-		return control_error_reply("no config file was given (gazed --config FILE); nothing to "
-					   "reload");
-	Config probe;
-	std::string error;
-	if (!load_config_file(config_->source_path, probe, error) ||
-	    !apply_profile(config_->profiles.active, probe, error))
-		return control_error_reply("reload failed, the running configuration stays: " + error);
-	if (reload_)
-		reload_();
-	return ok_reply("reload", "reloaded " + config_->source_path + " with profile " +
-					  config_->profiles.active);
+	std::string message;
+	const ReloadOutcome outcome = reload(config_->profiles.active, message);
+	if (outcome != ReloadOutcome::Applied)
+		return control_error_reply(message);
+	return ok_reply("reload", message);
 }
 
 std::string ControlSession::apply_profile_command(const std::string &name)
@@ -278,29 +320,23 @@ std::string ControlSession::apply_profile_command(const std::string &name)
 	if (config_->source_path.empty())
 		return control_error_reply("profile switching needs a config file (gazed --config FILE); "
 					   "profile " + config_->profiles.active + " stays");
-	// The profile layers over the config file as it is now.
-	Config probe;
-	if (!load_config_file(config_->source_path, probe, error))
-		return control_error_reply("profile " + name + ": the config file does not load: " + error);
-	if (!apply_profile(name, probe, error))
-		return control_error_reply(error + "; profile " + config_->profiles.active + " stays");
 	const std::string previous = config_->profiles.active;
-	config_->profiles.active = name;
-	if (reload_)
-		reload_();
-	if (outputs_ && !outputs_(probe, error)) {
-		GAZED_LOG_ERROR("profile %s: %s", name.c_str(), error.c_str());
-		return control_error_reply("profile " + name + " is active, but its outputs failed: " + error);
-	}
+	std::string message;
+	const ReloadOutcome outcome = reload(name, message);
+	if (outcome == ReloadOutcome::Refused)
+		return control_error_reply(message + "; profile " + previous + " stays");
 	if (!remember_profile(*config_, error))
 		GAZED_LOG_WARN("profile %s: not remembered for the next start: %s", name.c_str(),
 			       error.c_str());
 	GAZED_LOG_INFO("profile %s -> %s", previous.c_str(), name.c_str());
+	if (outcome == ReloadOutcome::Partly)
+		return control_error_reply("profile " + name + " is active, but: " + message);
 	return std::string("{\"ok\":true,\"command\":\"profile\",\"profile\":\"") + json_escape(name) +
 	       "\",\"previous\":\"" + json_escape(previous) + "\",\"file\":\"" +
-	       json_escape(profile_file(*config_, name)) +
-	       "\",\"note\":\"applied live as a reload is, HID devices and GPIO lines reopened where "
-	       "they changed; camera, models and result outputs change at the next start\"}";
+	       json_escape(profile_file(*config_, name)) + "\",\"message\":\"" + json_escape(message) +
+	       "\",\"note\":\"applied live as a reload is: [blink], [pointer], [attention], [screen], "
+	       "[hid], [gpio], tracker thresholds, log level; camera, models, [mqtt] and result "
+	       "outputs change at the next start\"}";
 }
 
 std::string ControlSession::apply_record_command(int seconds, const std::string &requested)

@@ -28,6 +28,10 @@ class GpioOutputs;
 bool switch_outputs(const Config &fresh, Config &active, HidOutput &hid, GpioOutputs &gpio,
 		    std::string &error);
 
+// Refused: nothing changed (a bad value, a missing profile). Applied: all
+// of it. Partly: validated and applied, but an output failed to (re)open.
+enum class ReloadOutcome { Refused, Applied, Partly };
+
 class ControlSession {
 public:
 	// The pointer calibration's hook: called on the loop thread between
@@ -35,11 +39,12 @@ public:
 	// done, false with the reason. None registered: `calibrate` answers that
 	// calibration is not available.
 	using CalibrateHandler = std::function<bool(const std::string &arguments, std::string &message)>;
-	// The daemon's reload (reload_config): config file + active profile.
-	using ReloadHandler = std::function<void()>;
-	// After a profile switch: the outputs of fresh (file + new profile),
-	// reopened where they changed (switch_outputs). False with the reason.
-	using OutputsHandler = std::function<bool(const Config &fresh, std::string &message)>;
+	// The daemon's one reload path (reload_config in daemon/daemon.cpp):
+	// the config file with profile (the active one, or the one switched to)
+	// applied to the running daemon; message says what was applied, what
+	// needs a restart, or why it was refused or partly failed.
+	using ReloadHandler = std::function<ReloadOutcome(const std::string &profile,
+							  std::string &message)>;
 
 	// Opens the socket of config.control (no-op when it is ""). config must
 	// outlive the session: reload and profile switches change it in place.
@@ -49,7 +54,9 @@ public:
 	bool is_open() const { return server_.is_open(); }
 
 	void set_reload_handler(ReloadHandler handler) { reload_ = std::move(handler); }
-	void set_outputs_handler(OutputsHandler handler) { outputs_ = std::move(handler); }
+	// SIGHUP (between frames): the reload handler with the active profile,
+	// logged and shown by `status` as last_reload. Works without a socket.
+	void reload_from_signal();
 	// Acquisition and loss counts for `status`.
 	void set_tracker(const algo::Tracker *tracker) { tracker_ = tracker; }
 	void set_calibrate_handler(CalibrateHandler handler) { calibrate_ = std::move(handler); }
@@ -73,6 +80,7 @@ private:
 	void apply_command();
 	std::string apply_profile_command(const std::string &name);
 	std::string apply_reload_command();
+	ReloadOutcome reload(const std::string &profile, std::string &message);
 	std::string apply_record_command(int seconds, const std::string &path);
 	void finish_recording(const char *error);
 	void copy_settings();
@@ -80,7 +88,6 @@ private:
 	ControlServer server_;
 	Config *config_ = nullptr;
 	ReloadHandler reload_;
-	OutputsHandler outputs_;
 	CalibrateHandler calibrate_;
 	// The outputs after_frame last saw: a reply to `profile` shows whether
 	// they are on now, not one frame later.

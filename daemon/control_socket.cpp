@@ -336,7 +336,45 @@ std::string format_status_reply(const ControlStatus &s, std::int64_t now_ns)
 		c.add("log_level", s.log_level);
 		c.add("min_fit_quality", double(s.min_fit_quality));
 		c.add("min_face_px", s.min_face_px);
+		c.key("blink");
+		{
+			JsonObject b(out);
+			b.add("enabled", s.blink_enabled);
+			b.add("hold_ms", s.blink_hold_ms);
+			b.add("max_ms", s.blink_max_ms);
+			b.add("wink", s.blink_wink);
+			b.add("double_blink", s.blink_double_blink);
+			b.add("eyes_open", s.blink_eyes_open);
+			b.add("refractory_ms", s.blink_refractory_ms);
+			b.add("press_ms", s.blink_press_ms);
+			b.close();
+		}
+		c.key("attention");
+		{
+			JsonObject a(out);
+			a.add("enabled", s.attention_enabled);
+			a.add("source", s.attention_source);
+			a.add("margin_mm", s.attention_margin_mm, 1);
+			a.add("min_look_ms", s.attention_min_look_ms);
+			a.add("end_grace_ms", s.attention_end_grace_ms);
+			a.close();
+		}
+		c.key("pointer");
+		{
+			JsonObject p(out);
+			p.add("enabled", s.pointer_enabled);
+			p.add("source", s.pointer_source);
+			p.close();
+		}
 		c.close();
+	}
+	o.key("last_reload");
+	{
+		JsonObject r(out);
+		r.add("count", s.reloads);
+		r.add("ok", s.reload_ok);
+		r.add("message", s.reload_message);
+		r.close();
 	}
 	o.close();
 	return out;

@@ -109,6 +109,26 @@ struct ControlStatus {
 	char log_level[12] = "info";
 	float min_fit_quality = 0.0f;
 	int min_face_px = 0;
+	bool blink_enabled = false;           // [blink]
+	int blink_hold_ms = 0;
+	int blink_max_ms = 0;
+	bool blink_wink = false;
+	bool blink_double_blink = false;
+	bool blink_eyes_open = false;
+	int blink_refractory_ms = 0;
+	int blink_press_ms = 0;
+	bool attention_enabled = false;       // [attention]
+	char attention_source[8] = "";
+	double attention_margin_mm = 0.0;
+	int attention_min_look_ms = 0;
+	int attention_end_grace_ms = 0;
+	bool pointer_enabled = false;         // [pointer]
+	char pointer_source[8] = "";
+	// The last reload (SIGHUP, `reload`, `profile`): how many, its outcome
+	// and message (what was applied, what needs a restart, or why refused).
+	std::uint64_t reloads = 0;
+	bool reload_ok = true;
+	char reload_message[640] = "";
 };
 
 // The status reply: {"ok":true,"command":"status",...}. now_ns: monotonic.

@@ -20,6 +20,7 @@
 #include "daemon/log.h"
 #include "daemon/profiles.h"
 #include "daemon/pointer_output.h"
+#include "daemon/reload.h"
 #include "daemon/mqtt_publisher.h"
 #include "daemon/results_json.h"
 #include "daemon/service_notify.h"
@@ -67,7 +68,7 @@ bool make_directory(const std::string &path, std::string &error)
 	return true;
 }
 
-// Applies what a SIGHUP reload may change without restarting the camera.
+// The frame processor's settings; a reload changes only the thresholds.
 FrameProcessorConfig processor_config(const Config &config)
 {
 	FrameProcessorConfig out;
@@ -75,40 +76,6 @@ FrameProcessorConfig processor_config(const Config &config)
 	out.detector_upsample = config.detector_upsample;
 	out.verify_interval = config.verify_interval;
 	return out;
-}
-
-void reload_config(Config &active, FrameProcessor &processor, ServiceNotifier &notifier)
-{
-	notifier.reloading();
-	if (active.source_path.empty()) {
-		GAZED_LOG_WARN("reload: no config file was given; nothing to reload");
-		notifier.reload_done();
-		return;
-	}
-	Config fresh;
-	std::string error;
-	if (!load_config_file(active.source_path, fresh, error)) {
-		GAZED_LOG_ERROR("reload failed, keeping the running configuration: %s", error.c_str());
-		notifier.reload_done();
-		return;
-	}
-	// The active profile over the file (daemon/profiles.h).
-	if (!apply_profile(active.profiles.active, fresh, error)) {
-		GAZED_LOG_ERROR("reload failed, keeping the running configuration: %s", error.c_str());
-		notifier.reload_done();
-		return;
-	}
-	if (fresh.camera != active.camera || fresh.landmark_model != active.landmark_model ||
-	    fresh.results != active.results || fresh.record != active.record)
-		GAZED_LOG_WARN("reload: camera, model and output changes take effect on restart");
-	active.tracker.min_fit_quality = fresh.tracker.min_fit_quality;
-	active.tracker.min_face_px = fresh.tracker.min_face_px;
-	active.log_level = fresh.log_level;
-	active.annotate_every = fresh.annotate_every;
-	processor.update_thresholds(processor_config(active));
-	set_log_level(active.log_level);
-	GAZED_LOG_INFO("reloaded %s", active.source_path.c_str());
-	notifier.reload_done();
 }
 
 // A live camera that failed (unplugged, driver unbound): try to reopen it
@@ -172,6 +139,94 @@ CalibrationStatus control_calibration(const PointerOutput &pointer)
 	return out;
 }
 
+
+// The parts a reload reconfigures (run_daemon owns them).
+struct LiveParts {
+	FrameProcessor *processor = nullptr;
+	BlinkSwitch *blink = nullptr;
+	PointerOutput *pointer = nullptr;
+	AttentionEvents *attention = nullptr;
+	MqttPublisher *publisher = nullptr;
+	HidOutput *hid = nullptr;
+	GpioOutputs *gpio = nullptr;
+	const CommandLineOverrides *overrides = nullptr;
+};
+
+// The one reload path: SIGHUP, `gazectl reload` and `gazectl profile NAME`
+// (docs/CONTROL.md "Reload"). The config file is read again with the real
+// parser, profile layered over it, the command line over that, and the
+// result checked against the running daemon; any error refuses the whole
+// reload (nothing changes). Then what changed is applied between two
+// frames: thresholds, log level, [blink], [pointer], [attention], [screen],
+// [hid]/[gpio] (reopened), a few plain values; what cannot change live is
+// named (log and reply). Not per frame: it may allocate.
+ReloadOutcome reload_config(const std::string &profile, Config &active, LiveParts &live,
+			    std::string &message)
+{
+	if (active.source_path.empty()) {
+		message = "no config file was given (gazed --config FILE); nothing to reload";
+		return ReloadOutcome::Refused;
+	}
+	Config fresh;
+	std::string error;
+	if (!load_config_file(active.source_path, fresh, error) ||
+	    !apply_profile(profile, fresh, error)) {
+		message = error;
+		return ReloadOutcome::Refused;
+	}
+	if (live.overrides)
+		live.overrides->apply(fresh);
+	fresh.pointer = pointer_settings(fresh);
+	if (!check_reload(active, fresh, error)) {
+		message = error;
+		return ReloadOutcome::Refused;
+	}
+
+	const ReloadChanges changes = compare_configs(active, fresh);
+	std::string failures;
+	auto failed = [&](const std::string &why) { failures += (failures.empty() ? "" : "; ") + why; };
+	active.profiles.active = fresh.profiles.active;
+	active.tracker.min_fit_quality = fresh.tracker.min_fit_quality;
+	active.tracker.min_face_px = fresh.tracker.min_face_px;
+	live.processor->update_thresholds(processor_config(active));
+	active.log_level = fresh.log_level;
+	set_log_level(active.log_level);
+	active.annotate_every = fresh.annotate_every;
+	active.camera_timeout_ms = fresh.camera_timeout_ms;
+	active.control.allow_record = fresh.control.allow_record;
+	active.control.record_dir = fresh.control.record_dir;
+	active.control.max_record_seconds = fresh.control.max_record_seconds;
+	if (changes.blink) {
+		live.blink->reconfigure(fresh.blink);
+		active.blink = fresh.blink;
+	}
+	if (changes.pointer) {
+		if (live.pointer->reconfigure(fresh.pointer, fresh.screen, error))
+			active.pointer = fresh.pointer;
+		else
+			failed("pointer: " + error);
+	}
+	if (changes.attention) {
+		if (live.attention->reconfigure(fresh.attention, fresh.screen, live.publisher, error))
+			active.attention = fresh.attention;
+		else
+			failed(error + " (the previous [attention] stays)");
+	}
+	active.screen = fresh.screen;
+	if ((changes.hid || changes.gpio) && !switch_outputs(fresh, active, *live.hid, *live.gpio, error))
+		failed(error);
+
+	const std::string applied = live_sections(changes);
+	const std::string restart = restart_sections(changes);
+	message = "reloaded " + active.source_path + " with profile " + active.profiles.active + ": " +
+		  (applied.empty() ? "no live setting changed" : "applied live: " + applied);
+	if (!restart.empty())
+		message += "; changed but needing a restart: " + restart;
+	if (!failures.empty())
+		message += "; failed: " + failures;
+	return failures.empty() ? ReloadOutcome::Applied : ReloadOutcome::Partly;
+}
+
 } // namespace
 
 void request_stop() { g_stop = true; }
@@ -202,7 +257,8 @@ std::vector<std::string> camera_candidates(const std::string &spec)
 	return candidates;
 }
 
-int run_daemon(const Config &initial_config, RunSummary &summary)
+int run_daemon(const Config &initial_config, RunSummary &summary,
+	       const CommandLineOverrides &overrides)
 {
 	Config config = initial_config;
 	set_log_level(config.log_level);
@@ -350,21 +406,14 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		GAZED_LOG_ERROR("%s", error.c_str());
 		return kExitOutput;
 	}
-	control.set_reload_handler([&] { reload_config(config, *processor, notifier); });
-	control.set_tracker(&processor->tracker());
-	control.set_outputs_handler([&](const Config &fresh, std::string &message) {
-		bool ok = switch_outputs(fresh, config, hid, gpio, message);
-		// The new profile's pointer settings and calibration.
-		const PointerSettings settings = pointer_settings(fresh);
-		std::string why;
-		if (!pointer->configure(settings, fresh.screen, why)) {
-			message += (message.empty() ? "" : "; ") + why;
-			ok = false;
-		} else {
-			config.pointer = settings;
-			config.screen = fresh.screen;
-		}
-		return ok;
+	LiveParts live{ processor.get(), &blink, pointer.get(), attention.get(),
+			publisher,       &hid,   &gpio,         &overrides };
+	// A profile switch is a reload with another profile: the same path.
+	control.set_reload_handler([&](const std::string &profile, std::string &message) {
+		notifier.reloading();
+		const ReloadOutcome outcome = reload_config(profile, config, live, message);
+		notifier.reload_done();
+		return outcome;
 	});
 	control.set_calibrate_handler([&](const std::string &, std::string &message) {
 		if (!pointer->enabled()) {
@@ -385,7 +434,7 @@ int run_daemon(const Config &initial_config, RunSummary &summary)
 		if (config.max_frames > 0 && static_cast<std::int64_t>(summary.frames) >= config.max_frames)
 			break;
 		if (g_reload.exchange(false))
-			reload_config(config, *processor, notifier);
+			control.reload_from_signal();
 		control.poll();
 
 		hal::FrameView frame;

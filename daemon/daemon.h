@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "daemon/config.h"
+#include "daemon/reload.h"
 
 namespace gazed::daemon {
 
@@ -45,6 +46,9 @@ void request_reload();
 // replay.
 std::vector<std::string> camera_candidates(const std::string &spec);
 
-int run_daemon(const Config &config, RunSummary &summary);
+// overrides: the command-line options, laid over the config file again on
+// every reload.
+int run_daemon(const Config &config, RunSummary &summary,
+	       const CommandLineOverrides &overrides = CommandLineOverrides());
 
 } // namespace gazed::daemon

@@ -32,7 +32,31 @@ void usage(std::FILE *out)
 		"  --loop              replay again from the start at the end\n"
 		"  --no-eyes           run without the eye stage (no eye models needed)\n"
 		"  --log-level LEVEL   error | warning | info | debug\n"
+		"  --check-config      check the config file, profile and options, print ok, exit\n"
 		"  --version, --help\n"
+		"options override the config file, also after a reload.\n"
+		"config sections (config/gazed.toml; a profile may set all but [control], [profiles]):\n"
+		"  [camera]     source, size, rate, replay pacing, timeout_ms\n"
+		"  [tracker]    landmark model, face detector, fit thresholds\n"
+		"  [head_pose]  focal length, principal point, priors\n"
+		"  [eyes]       eye stage models and thresholds\n"
+		"  [output]     results, recording, annotated frames\n"
+		"  [hid]        USB HID joystick and pointer reports (docs/HID_REPORTS.md)\n"
+		"  [gpio]       pulse, level and button lines (docs/WIRING.md)\n"
+		"  [mqtt]       broker for attention events (docs/MQTT.md)\n"
+		"  [screen]     where the screen is relative to the camera\n"
+		"  [pointer]    gaze/head pointer and its calibration (docs/POINTER.md)\n"
+		"  [blink]      the blink switch's gestures (docs/BLINK_SWITCH.md)\n"
+		"  [attention]  kiosk attention events (docs/ATTENTION.md)\n"
+		"  [control]    the control socket for gazectl (docs/CONTROL.md)\n"
+		"  [profiles]   user profiles layered over the file\n"
+		"  [daemon]     frame limit, log level\n"
+		"reload (SIGHUP, gazectl reload, gazectl profile NAME): the file is read again and\n"
+		"  checked (a bad value refuses the whole reload); applied live: [blink], [pointer],\n"
+		"  [attention], [screen], [hid], [gpio], [tracker] min_fit_quality/min_face_px,\n"
+		"  log_level, annotate_every, timeout_ms, [control] record keys; [camera], models,\n"
+		"  [head_pose], [eyes], [output] files, [mqtt], [control] socket need a restart (named\n"
+		"  in the log and the reply)\n"
 		"exit codes: 0 done, 1 a file source failed mid-stream, 2 usage, 3 config, 4 model,\n"
 		"  5 input, 6 output; a live camera that fails is reopened until it is back\n");
 }
@@ -89,6 +113,9 @@ int main(int argc, char **argv)
 		}
 	}
 
+	// Kept: a reload lays them over the re-read file again.
+	CommandLineOverrides overrides;
+	bool check_only = false;
 	for (int i = 1; i < argc; ++i) {
 		const std::string_view arg = argv[i];
 		auto value = [&](const char *name) -> const char * {
@@ -107,33 +134,36 @@ int main(int argc, char **argv)
 			return kExitOk;
 		} else if (arg == "--config") {
 			value("--config");
+		} else if (arg == "--check-config") {
+			check_only = true;
 		} else if (arg == "--camera") {
-			config.camera = value("--camera");
+			config.camera = *(overrides.camera = value("--camera"));
 		} else if (arg == "--frames") {
 			const char *text = value("--frames");
 			if (!parse_int(text, 0, number)) {
 				std::fprintf(stderr, "gazed: error: --frames: \"%s\" is not a whole number >= 0\n", text);
 				return kExitUsage;
 			}
-			config.max_frames = number;
+			config.max_frames = *(overrides.max_frames = number);
 		} else if (arg == "--results") {
-			config.results = value("--results");
+			config.results = *(overrides.results = value("--results"));
 		} else if (arg == "--record") {
-			config.record = value("--record");
+			config.record = *(overrides.record = value("--record"));
 		} else if (arg == "--annotate") {
-			config.annotate_dir = value("--annotate");
+			config.annotate_dir = *(overrides.annotate_dir = value("--annotate"));
 		} else if (arg == "--annotate-every") {
 			const char *text = value("--annotate-every");
 			if (!parse_int(text, 1, number)) {
 				std::fprintf(stderr, "gazed: error: --annotate-every: \"%s\" is not a whole number >= 1\n", text);
 				return kExitUsage;
 			}
-			config.annotate_every = static_cast<int>(number);
+			config.annotate_every = *(overrides.annotate_every = static_cast<int>(number));
 		} else if (arg == "--realtime") {
-			config.camera_config.realtime = true;
+			config.camera_config.realtime = overrides.realtime = true;
 		} else if (arg == "--loop") {
-			config.camera_config.loop = true;
+			config.camera_config.loop = overrides.loop = true;
 		} else if (arg == "--no-eyes") {
+			overrides.no_eyes = true;
 			config.eyes.enabled = false;
 		} else if (arg == "--log-level") {
 			const char *text = value("--log-level");
@@ -141,6 +171,7 @@ int main(int argc, char **argv)
 				std::fprintf(stderr, "gazed: error: --log-level: \"%s\" is not error, warning, info or debug\n", text);
 				return kExitUsage;
 			}
+			overrides.log_level = config.log_level;
 		} else {
 			std::fprintf(stderr, "gazed: error: unknown option \"%s\"\n", argv[i]);
 			usage(stderr);
@@ -148,9 +179,16 @@ int main(int argc, char **argv)
 		}
 	}
 
+	if (check_only) {
+		std::printf("gazed: %s: ok (profile %s)\n",
+			    config_path.empty() ? "built-in defaults" : config_path.c_str(),
+			    config.profiles.active.c_str());
+		return kExitOk;
+	}
+
 	install_signals();
 	RunSummary summary;
-	const int code = run_daemon(config, summary);
+	const int code = run_daemon(config, summary, overrides);
 	if (summary.frames > 0 || code == kExitOk) {
 		GAZED_LOG_INFO("summary: camera %s, %llu frames, face in %llu, %llu acquisitions, "
 			       "%llu losses, %llu skipped, %llu dropped, %llu camera reopens, tracker %.2f ms/frame mean "

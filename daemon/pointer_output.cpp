@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "daemon/log.h"
 
@@ -58,6 +59,7 @@ bool PointerOutput::configure(const PointerSettings &settings, const algo::Scree
 			      std::string &error)
 {
 	settings_ = settings;
+	screen_ = screen;
 	pointer_.configure(settings.pointer, screen);
 	calibrator_.configure(settings.calibration, screen, settings.pointer.source);
 	has_field_ = !settings.calibrate_field.empty();
@@ -92,6 +94,47 @@ bool PointerOutput::configure(const PointerSettings &settings, const algo::Scree
 		       "%.2f deg / %.1f px)",
 		       settings.calibration_file.c_str(), fit.targets, fit.fit_rms_deg,
 		       fit.validation_deg, fit.validation_px);
+	return true;
+}
+
+bool PointerOutput::reconfigure(const PointerSettings &settings, const algo::ScreenGeometry &screen,
+				std::string &error)
+{
+	ResultField field;
+	if (!settings.calibrate_field.empty() && !parse_result_field(settings.calibrate_field, field)) {
+		error = "key 'pointer.calibrate_field': names no result field: \"" +
+			settings.calibrate_field + "\"";
+		return false;
+	}
+	const algo::ScreenGeometry &a = screen_, &b = screen;
+	const bool same_screen =
+		std::tie(a.width_mm, a.height_mm, a.width_px, a.height_px, a.centre_mm, a.tilt_deg) ==
+		std::tie(b.width_mm, b.height_mm, b.width_px, b.height_px, b.centre_mm, b.tilt_deg);
+	const algo::PointerFit fit = pointer_.fit();
+	const bool keep_fit = fit.valid && same_screen &&
+			      settings.pointer.source == settings_.pointer.source &&
+			      settings.calibration_file == settings_.calibration_file;
+	if (calibrator_.running())
+		GAZED_LOG_WARN("pointer: the calibration in progress is cancelled by the new settings");
+	const bool was_enabled = settings_.enabled;
+	// The file is loaded again only when the fit in use is not kept.
+	// Otherwise no fit of the old settings (another profile's) stays.
+	PointerSettings applied = settings;
+	if (keep_fit)
+		applied.calibration_file.clear();
+	else
+		pointer_.set_fit(algo::PointerFit{});
+	if (!configure(applied, screen, error))
+		return false;
+	settings_.calibration_file = settings.calibration_file;
+	if (keep_fit)
+		pointer_.set_fit(fit);
+	if (was_enabled || settings.enabled)
+		GAZED_LOG_INFO("pointer: reconfigured (%s, source %s): %s", settings.enabled ? "on" : "off",
+			       algo::pointer_source_name(settings.pointer.source),
+			       keep_fit ? "calibration kept"
+			       : pointer_.fit().valid ? "calibration loaded from the file"
+						      : "uncalibrated");
 	return true;
 }
 

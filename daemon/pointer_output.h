@@ -22,6 +22,14 @@ public:
 	// uncalibrated: configure() fails only on a bad calibrate_field.
 	bool configure(const PointerSettings &settings, const algo::ScreenGeometry &screen,
 		       std::string &error);
+	// A reload's or a profile's new [pointer]/[screen] (docs/POINTER.md
+	// "Reload"). The calibration in use is kept when the screen geometry,
+	// pointer.source and the calibration file are unchanged; else the
+	// file's (the new profile's) is loaded as configure() does. A
+	// calibration that runs is cancelled (its targets were laid out for the
+	// old settings). A bad calibrate_field: false, nothing changed.
+	bool reconfigure(const PointerSettings &settings, const algo::ScreenGeometry &screen,
+			 std::string &error);
 	bool enabled() const { return settings_.enabled; }
 	// Asks for a calibration; it starts on the next frame. Any thread (the
 	// control socket's): only an atomic flag is set.
@@ -39,6 +47,7 @@ public:
 
 private:
 	PointerSettings settings_;
+	algo::ScreenGeometry screen_;
 	algo::Pointer pointer_;
 	algo::Calibrator calibrator_;
 	std::atomic<bool> start_requested_{ false };

@@ -32,8 +32,13 @@ void usage(std::FILE *out)
 		"commands:\n"
 		"  status                  frame rate, latency, tracking, calibration, counters\n"
 		"  calibrate [ARGS]        start the pointer calibration (where the build has one)\n"
-		"  profile NAME            switch to the user profile NAME (PROFILES_DIR/NAME.toml)\n"
-		"  reload                  reload the config file and the active profile (as SIGHUP)\n"
+		"  profile NAME            switch to the user profile NAME (PROFILES_DIR/NAME.toml),\n"
+		"                          applied as a reload is\n"
+		"  reload                  reload the config file and the active profile (as SIGHUP):\n"
+		"                          [blink], [pointer], [attention], [screen], [hid], [gpio],\n"
+		"                          thresholds and log level change live; the reply names\n"
+		"                          changed sections that need a restart ([camera], models,\n"
+		"                          [mqtt], ...); a bad value refuses it, naming key and file\n"
 		"  record SECONDS [PATH]   record the next SECONDS of frames and results (.gzrec);\n"
 		"                          the file contains camera images; needs [control] allow_record\n"
 		"options:\n"
@@ -206,6 +211,31 @@ void print_status(const nlohmann::json &s)
 	std::printf("settings    log_level %s, min_fit_quality %s, min_face_px %s\n",
 		    text_of(set["log_level"]).c_str(), number(set["min_fit_quality"], 2).c_str(),
 		    text_of(set["min_face_px"]).c_str());
+	const auto &blink = set.value("blink", nlohmann::json::object());
+	if (blink.value("enabled", false))
+		std::printf("blink       on: blink %s ms hold (max %s), wink %s, double blink %s, eyes "
+			    "open %s, refractory %s ms, press %s ms\n",
+			    text_of(blink["hold_ms"]).c_str(), text_of(blink["max_ms"]).c_str(),
+			    blink.value("wink", false) ? "on" : "off",
+			    blink.value("double_blink", false) ? "on" : "off",
+			    blink.value("eyes_open", false) ? "on" : "off",
+			    text_of(blink["refractory_ms"]).c_str(), text_of(blink["press_ms"]).c_str());
+	else
+		std::printf("blink       off\n");
+	const auto &att = set.value("attention", nlohmann::json::object());
+	if (att.value("enabled", false))
+		std::printf("attention   on: source %s, margin %s mm, min look %s ms, end grace %s ms\n",
+			    text_of(att["source"]).c_str(), number(att["margin_mm"], 0).c_str(),
+			    text_of(att["min_look_ms"]).c_str(), text_of(att["end_grace_ms"]).c_str());
+	else
+		std::printf("attention   off\n");
+	const auto &ptr = set.value("pointer", nlohmann::json::object());
+	std::printf("pointer     %s%s%s\n", ptr.value("enabled", false) ? "on, source " : "off",
+		    ptr.value("enabled", false) ? text_of(ptr["source"]).c_str() : "", "");
+	const auto &rel = s.value("last_reload", nlohmann::json::object());
+	if (rel.value("count", 0) > 0)
+		std::printf("reload      %s reloads; last %s: %s\n", text_of(rel["count"]).c_str(),
+			    rel.value("ok", false) ? "ok" : "FAILED", text_of(rel["message"]).c_str());
 }
 
 } // namespace
@@ -306,9 +336,9 @@ int main(int argc, char **argv)
 	if (command == "status")
 		print_status(parsed);
 	else if (command == "profile")
-		std::printf("profile %s (was %s, %s)\nnote: %s\n", text_of(parsed["profile"]).c_str(),
+		std::printf("profile %s (was %s, %s)\n%s\nnote: %s\n", text_of(parsed["profile"]).c_str(),
 			    text_of(parsed["previous"]).c_str(), text_of(parsed["file"]).c_str(),
-			    text_of(parsed["note"]).c_str());
+			    text_of(parsed["message"]).c_str(), text_of(parsed["note"]).c_str());
 	else if (command == "record")
 		std::printf("recording %s s into %s\nnote: %s\n", text_of(parsed["seconds"]).c_str(),
 			    text_of(parsed["path"]).c_str(), text_of(parsed["warning"]).c_str());

@@ -82,6 +82,7 @@ protected:
 		write_text(dir_ + "/profiles/lamp.toml", "[gpio]\nlevel_line = \"sim:" + dir_ +
 							     "/level.txt\"\nlevel_field = \"face\"\n");
 		write_text(dir_ + "/profiles/pointer.toml", "[pointer]\nenabled = true\nsource = \"head\"\n");
+		write_text(dir_ + "/profiles/blinky.toml", "[blink]\nenabled = true\nhold_ms = 350\n");
 		write_text(dir_ + "/profiles/broken.toml", "[tracker]\nmin_fit_quality = 0.5\nmin_face_pix = 41\n");
 		// A stale socket file, as a killed gazed leaves it: replaced at start.
 		{
@@ -316,6 +317,157 @@ TEST_F(ControlDaemon, ReloadAppliesTheEditedConfigAndRefusesABrokenOne)
 		seen = status()["settings"]["min_face_px"].get<int>();
 	}
 	EXPECT_EQ(seen, 35);
+	write_main_config("");
+	ASSERT_EQ(ctl("reload").exit_code, 0);
+}
+
+// [blink] through a reload: applied live (status shows it), a bad value
+// refused naming the file and key while the running settings stay.
+TEST_F(ControlDaemon, ReloadAppliesBlinkLiveAndRefusesABadValue)
+{
+	EXPECT_FALSE(status()["settings"]["blink"]["enabled"].get<bool>());
+	write_main_config("[blink]\nenabled = true\nhold_ms = 300\nmax_ms = 1500\n");
+	CommandResult r = ctl("reload");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("applied live: [blink]"), std::string::npos) << r.out;
+	EXPECT_EQ(r.out.find("restart"), std::string::npos) << r.out;
+	nlohmann::json s = status();
+	EXPECT_TRUE(s["settings"]["blink"]["enabled"].get<bool>());
+	EXPECT_EQ(s["settings"]["blink"]["hold_ms"].get<int>(), 300);
+	EXPECT_EQ(s["settings"]["blink"]["max_ms"].get<int>(), 1500);
+	EXPECT_TRUE(s["last_reload"]["ok"].get<bool>());
+	const CommandResult text = ctl("status");
+	EXPECT_NE(text.out.find("blink       on: blink 300 ms hold"), std::string::npos) << text.out;
+	std::this_thread::sleep_for(std::chrono::milliseconds(300));
+	ASSERT_EQ(::waitpid(pid_, nullptr, WNOHANG), 0);
+
+	// Out of range: the key, file and line; nothing changes.
+	write_main_config("[blink]\nenabled = true\nhold_ms = 5\n");
+	r = ctl("reload");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("reload refused"), std::string::npos) << r.err;
+	EXPECT_NE(r.err.find(dir_ + "/gazed.toml:"), std::string::npos) << r.err;
+	EXPECT_NE(r.err.find("'blink.hold_ms'"), std::string::npos) << r.err;
+	// Two keys that bound each other.
+	write_main_config("[blink]\nenabled = true\nhold_ms = 3000\nmax_ms = 2000\n");
+	r = ctl("reload");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("'blink.hold_ms' (3000) and 'blink.max_ms' (2000)"), std::string::npos)
+		<< r.err;
+	s = status();
+	EXPECT_TRUE(s["settings"]["blink"]["enabled"].get<bool>());
+	EXPECT_EQ(s["settings"]["blink"]["hold_ms"].get<int>(), 300);
+	EXPECT_FALSE(s["last_reload"]["ok"].get<bool>());
+	EXPECT_NE(s["last_reload"]["message"].get<std::string>().find("blink.hold_ms"), std::string::npos);
+	// Still running on the old settings, frames flowing.
+	const std::uint64_t frames = s["frames"].get<std::uint64_t>();
+	std::this_thread::sleep_for(std::chrono::milliseconds(300));
+	EXPECT_GT(status()["frames"].get<std::uint64_t>(), frames);
+
+	// A profile switch is the same path: the profile's [blink] over the file.
+	write_main_config("");
+	r = ctl("profile blinky");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("[blink]"), std::string::npos) << r.out;
+	EXPECT_EQ(status()["settings"]["blink"]["hold_ms"].get<int>(), 350);
+	ASSERT_EQ(ctl("profile default").exit_code, 0);
+	EXPECT_FALSE(status()["settings"]["blink"]["enabled"].get<bool>());
+}
+
+// [attention] through a reload: turned on live (its counts and looks reach
+// the events file), a look in progress ended by new rules, a bad value and
+// a source the running daemon cannot serve refused with the old settings
+// still at work.
+TEST_F(ControlDaemon, ReloadAppliesAttentionLiveAndRefusesABadValue)
+{
+	const std::string events = dir_ + "/attention.jsonl";
+	// A margin this wide takes any face turned roughly to the camera.
+	const std::string on = "[attention]\nenabled = true\nsource = \"head\"\neyes_open = false\n"
+			       "margin_mm = 3000.0\nmin_look_ms = 200\nend_grace_ms = 300\n"
+			       "period_s = 1.0\nevents = \"" + events + "\"\n";
+	write_main_config(on);
+	CommandResult r = ctl("reload");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("[attention]"), std::string::npos) << r.out;
+	nlohmann::json s = status();
+	EXPECT_TRUE(s["settings"]["attention"]["enabled"].get<bool>());
+	EXPECT_EQ(s["settings"]["attention"]["min_look_ms"].get<int>(), 200);
+	auto lines_with = [&](const char *type) {
+		const std::string text = gazed::test::read_file(events);
+		std::size_t n = 0;
+		for (std::size_t at = text.find(type); at != std::string::npos; at = text.find(type, at + 1))
+			++n;
+		return n;
+	};
+	for (int i = 0; i < 60 && lines_with("attention_start") == 0; ++i)
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+	ASSERT_GE(lines_with("attention_start"), 1u) << gazed::test::read_file(events);
+
+	// Bad values: refused, naming the key; the attention keeps running.
+	std::string bad = on;
+	bad.replace(bad.find("min_look_ms = 200"), 17, "min_look_ms = -5");
+	write_main_config(bad);
+	r = ctl("reload");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("attention.min_look_ms"), std::string::npos) << r.err;
+	write_main_config("[attention]\nenabled = true\nsource = \"gaze\"\n");
+	r = ctl("reload");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("eye stage"), std::string::npos) << r.err;
+	EXPECT_NE(r.err.find(dir_ + "/gazed.toml"), std::string::npos) << r.err;
+	EXPECT_EQ(status()["settings"]["attention"]["min_look_ms"].get<int>(), 200);
+	const std::size_t counts = lines_with("attention_counts");
+	std::this_thread::sleep_for(std::chrono::milliseconds(2200));
+	EXPECT_GT(lines_with("attention_counts"), counts) << "the running attention stopped";
+
+	// New rules: a look in progress ends at once, with its end event.
+	const std::size_t starts = lines_with("attention_start"), ends = lines_with("attention_end");
+	const bool looking = starts > ends;
+	std::string stricter = on;
+	stricter.replace(stricter.find("min_look_ms = 200"), 17, "min_look_ms = 250");
+	write_main_config(stricter);
+	r = ctl("reload");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_EQ(status()["settings"]["attention"]["min_look_ms"].get<int>(), 250);
+	if (looking)
+		EXPECT_EQ(lines_with("attention_end"), ends + 1) << gazed::test::read_file(events);
+	else
+		std::printf("no look in progress at the reload (%zu starts, %zu ends)\n", starts, ends);
+
+	write_main_config("");
+	ASSERT_EQ(ctl("reload").exit_code, 0);
+	EXPECT_FALSE(status()["settings"]["attention"]["enabled"].get<bool>());
+}
+
+// What cannot change live is named, on `reload` and on SIGHUP alike.
+TEST_F(ControlDaemon, ReloadNamesTheSectionsThatNeedARestart)
+{
+	write_main_config("[camera]\nwidth = 320\n[tracker]\nmin_face_px = 36\n");
+	CommandResult r = ctl("reload");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("applied live: [tracker] min_face_px"), std::string::npos) << r.out;
+	EXPECT_NE(r.out.find("needing a restart: [camera]"), std::string::npos) << r.out;
+	// Only what changed: the command line's --camera, --loop, --no-eyes hold.
+	EXPECT_EQ(r.out.find("[eyes]"), std::string::npos) << r.out;
+	EXPECT_EQ(r.out.find("[mqtt]"), std::string::npos) << r.out;
+	EXPECT_EQ(status()["settings"]["min_face_px"].get<int>(), 36);
+	const std::uint64_t reloads = status()["last_reload"]["count"].get<std::uint64_t>();
+	write_main_config("[camera]\nwidth = 320\n[mqtt]\nport = 1884\n");
+	::kill(pid_, SIGHUP);
+	nlohmann::json s;
+	for (int i = 0; i < 50; ++i) {
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+		s = status();
+		if (s["last_reload"]["count"].get<std::uint64_t>() > reloads)
+			break;
+	}
+	EXPECT_EQ(s["last_reload"]["count"].get<std::uint64_t>(), reloads + 1);
+	EXPECT_NE(s["last_reload"]["message"].get<std::string>().find("needing a restart: [camera], [mqtt]"),
+		  std::string::npos)
+		<< s["last_reload"].dump();
+	EXPECT_EQ(s["settings"]["min_face_px"].get<int>(), 30);
+	EXPECT_NE(gazed::test::read_file(dir_ + "/gazed.log").find("reload: changed but needing a restart: [camera], [mqtt]"),
+		  std::string::npos);
 	write_main_config("");
 	ASSERT_EQ(ctl("reload").exit_code, 0);
 }
