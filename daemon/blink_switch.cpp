@@ -32,8 +32,8 @@ void BlinkSwitch::reconfigure(const algo::BlinkGestureConfig &config)
 	if (was_on || config.enabled)
 		GAZED_LOG_INFO("blink: reconfigured (switch %s): blink %s (%d..%d ms), winks %s (%d..%d "
 			       "ms), double blink %s (%d ms), eyes open %s (rest %d ms, hold %d ms); "
-			       "flicker %d frames, refractory %d ms, press %d ms; a gesture in "
-			       "progress was cancelled",
+			       "flicker %d frames, refractory %d ms, press %d ms; any gesture "
+			       "in progress is cancelled",
 			       config.enabled ? "on" : "off", config.blink ? "on" : "off",
 			       config.hold_ms, config.max_ms, config.wink ? "on" : "off",
 			       config.wink_hold_ms, config.wink_max_ms,

@@ -240,11 +240,50 @@ TEST_F(DaemonCli, SigtermStopsCleanlyAndSighupReloads)
 
 	write_text(config, "[daemon]\nlog_level = \"info\"\nbogus = 1\n");
 	::kill(pid, SIGHUP);
-	EXPECT_TRUE(wait_for([&] { return read_file(err).find("reload failed") != std::string::npos; }))
+	EXPECT_TRUE(wait_for([&] { return read_file(err).find("reload refused") != std::string::npos; }))
 		<< read_file(err);
+	EXPECT_NE(read_file(err).find("daemon.bogus"), std::string::npos) << read_file(err);
 
 	::kill(pid, SIGTERM);
 	runner.join();
 	EXPECT_EQ(read_file(dir_ + "/rc"), "0\n") << read_file(err);
 	EXPECT_NE(read_file(err).find("summary:"), std::string::npos);
+}
+
+// --help names every section the parser knows (its own list, from the error
+// for a key outside any section), and --check-config checks without running.
+TEST_F(DaemonCli, HelpListsEveryConfigSectionAndCheckConfigChecks)
+{
+	write_text(dir_ + "/bad.toml", "stray = 1\n");
+	CommandResult r = run_command(kGazed + " --config " + dir_ + "/bad.toml --check-config");
+	EXPECT_EQ(r.exit_code, 3) << r.err;
+	const std::string marker = "known sections: ";
+	const std::size_t at = r.err.find(marker);
+	ASSERT_NE(at, std::string::npos) << r.err;
+	std::string list = r.err.substr(at + marker.size());
+	list = list.substr(0, list.find('\n'));
+	const CommandResult help = run_command(kGazed + " --help");
+	EXPECT_EQ(help.exit_code, 0);
+	int sections = 0;
+	for (std::size_t from = 0; from < list.size();) {
+		std::size_t to = list.find(", ", from);
+		if (to == std::string::npos)
+			to = list.size();
+		const std::string name = list.substr(from, to - from);
+		EXPECT_NE(help.out.find("[" + name + "]"), std::string::npos) << name << " in\n" << help.out;
+		++sections;
+		from = to + 2;
+	}
+	EXPECT_GE(sections, 15);
+	EXPECT_NE(help.out.find("--check-config"), std::string::npos);
+
+	write_text(dir_ + "/good.toml", "[blink]\nenabled = true\nhold_ms = 300\n");
+	r = run_command(kGazed + " --config " + dir_ + "/good.toml --check-config");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("ok"), std::string::npos) << r.out;
+	write_text(dir_ + "/range.toml", "[attention]\nmin_look_ms = -1\n");
+	r = run_command(kGazed + " --config " + dir_ + "/range.toml --check-config");
+	EXPECT_EQ(r.exit_code, 3);
+	EXPECT_NE(r.err.find(dir_ + "/range.toml:2: key 'attention.min_look_ms'"), std::string::npos)
+		<< r.err;
 }

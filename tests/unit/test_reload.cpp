@@ -19,6 +19,7 @@
 #include "daemon/config.h"
 #include "daemon/pointer_output.h"
 #include "daemon/reload.h"
+#include "tests/support/alloc_counter.h"
 #include "tests/support/run_command.h"
 
 using namespace gazed;
@@ -374,5 +375,57 @@ TEST(PointerReconfigure, TheCalibrationStaysWhileTheScreenDoes)
 	EXPECT_FALSE(pointer.reconfigure(s, screen, error));
 	EXPECT_NE(error.find("pointer.calibrate_field"), std::string::npos) << error;
 	EXPECT_TRUE(pointer.enabled());
+	std::filesystem::remove_all(dir);
+}
+
+// Reconfiguring may allocate; the frames after it must not (the steady-state
+// rule, docs/ARCHITECTURE.md), for the three modes' per-frame steps.
+TEST(ReloadAllocations, FramesAfterAReconfigureAllocateNothing)
+{
+	const std::string dir = test::make_temp_dir();
+	std::string error;
+	daemon::AttentionSettings as;
+	as.enabled = true;
+	as.algo = head_rules();
+	as.algo.period_s = 1.0;
+	as.events = dir + "/a.jsonl";
+	as.mqtt = false;
+	const algo::ScreenGeometry screen;
+	daemon::AttentionEvents attention;
+	ASSERT_TRUE(attention.open(as, screen, nullptr, error)) << error;
+	algo::BlinkGestureConfig bc;
+	bc.enabled = true;
+	daemon::BlinkSwitch blink;
+	blink.configure(bc);
+	daemon::PointerSettings ps;
+	ps.enabled = true;
+	ps.pointer.source = algo::PointerSource::Head;
+	daemon::PointerOutput pointer;
+	ASSERT_TRUE(pointer.configure(ps, screen, error)) << error;
+
+	std::int64_t i = 0;
+	auto frames = [&](int n) {
+		std::uint64_t allocations = 0;
+		for (int k = 0; k < n; ++k, ++i) {
+			algo::FrameResult f = frame(i, (i / 30) % 2 == 0);
+			test::AllocationScope scope;
+			blink.update(f);
+			pointer.update(f, 0);
+			attention.update(f);
+			allocations += scope.count();
+		}
+		return allocations;
+	};
+	EXPECT_EQ(frames(100), 0u);
+	// Mid-look: new rules for all three, then more frames.
+	as.algo.min_look_ms = 200;
+	as.events = dir + "/b.jsonl";
+	ASSERT_TRUE(attention.reconfigure(as, screen, nullptr, error)) << error;
+	bc.hold_ms = 300;
+	blink.reconfigure(bc);
+	ps.pointer.dwell_s = 0.5;
+	ASSERT_TRUE(pointer.reconfigure(ps, screen, error)) << error;
+	EXPECT_EQ(frames(200), 0u);
+	EXPECT_NE(test::read_file(dir + "/b.jsonl").find("attention_start"), std::string::npos);
 	std::filesystem::remove_all(dir);
 }
