@@ -52,7 +52,7 @@ bool switch_outputs(const Config &fresh, Config &active, HidOutput &hid, GpioOut
 			error = "gpio: " + error + " (GPIO outputs off)";
 			ok = false;
 		} else {
-			GAZED_LOG_INFO("profile: GPIO lines reopened%s", gpio.active() ? "" : " (none)");
+			GAZED_LOG_INFO("reload: GPIO lines reopened%s", gpio.active() ? "" : " (none)");
 		}
 	}
 	if (!(fresh.hid == active.hid)) {
@@ -64,7 +64,7 @@ bool switch_outputs(const Config &fresh, Config &active, HidOutput &hid, GpioOut
 			error += (ok ? "" : "; ") + std::string("hid: ") + hid_error + " (HID outputs off)";
 			ok = false;
 		} else {
-			GAZED_LOG_INFO("profile: HID devices reopened%s", hid.active() ? "" : " (none)");
+			GAZED_LOG_INFO("reload: HID devices reopened%s", hid.active() ? "" : " (none)");
 		}
 	}
 	return ok;

@@ -472,6 +472,42 @@ TEST_F(ControlDaemon, ReloadNamesTheSectionsThatNeedARestart)
 	ASSERT_EQ(ctl("reload").exit_code, 0);
 }
 
+// [pointer] and [gpio] through a plain reload: the pointer turned on live, a
+// calibration in progress cancelled by a [pointer] change, a GPIO line
+// opened (as a profile switch does).
+TEST_F(ControlDaemon, ReloadTurnsThePointerOnAndReopensOutputs)
+{
+	const std::string level = dir_ + "/reload-level.txt";
+	const std::string pointer = "[pointer]\nenabled = true\nsource = \"head\"\n";
+	write_main_config(pointer + "[gpio]\nlevel_line = \"sim:" + level + "\"\nlevel_field = \"face\"\n");
+	CommandResult r = ctl("reload");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("[pointer], [gpio]"), std::string::npos) << r.out;
+	nlohmann::json s = status();
+	EXPECT_TRUE(s["settings"]["pointer"]["enabled"].get<bool>());
+	EXPECT_EQ(s["settings"]["pointer"]["source"].get<std::string>(), "head");
+	EXPECT_TRUE(s["gpio"]["active"].get<bool>());
+	ASSERT_EQ(ctl("calibrate").exit_code, 0);
+	std::string state;
+	for (int i = 0; i < 50 && state != "running"; ++i) {
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+		state = status()["calibration"]["state"].get<std::string>();
+	}
+	ASSERT_EQ(state, "running");
+	write_main_config(pointer + "dwell_ms = 800\n");
+	r = ctl("reload");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	std::this_thread::sleep_for(std::chrono::milliseconds(300));
+	s = status();
+	EXPECT_NE(s["calibration"]["state"].get<std::string>(), "running");
+	EXPECT_FALSE(s["gpio"]["active"].get<bool>());
+	EXPECT_NE(gazed::test::read_file(dir_ + "/gazed.log").find("calibration in progress is cancelled"),
+		  std::string::npos);
+	write_main_config("");
+	ASSERT_EQ(ctl("reload").exit_code, 0);
+	EXPECT_FALSE(status()["settings"]["pointer"]["enabled"].get<bool>());
+}
+
 TEST_F(ControlDaemon, RecordOneSecondMakesAReplayableRecording)
 {
 	const std::string path = dir_ + "/rec/one.gzrec";
