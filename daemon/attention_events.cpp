@@ -116,7 +116,8 @@ bool AttentionEvents::open_events(const std::string &events, int &fd, bool &own,
 	} else if (!events.empty()) {
 		fd = ::open(events.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
 		if (fd < 0) {
-			error = "attention.events: cannot open " + events + ": " + std::strerror(errno);
+			error = "attention.events: cannot open " + events + ": " +
+				std::strerror(errno);
 			return false;
 		}
 		own = true;
@@ -163,7 +164,8 @@ bool AttentionEvents::reconfigure(const AttentionSettings &settings,
 			 a.period_s) ==
 			std::tie(b.source, b.margin_mm, b.eyes_open, b.min_look_ms, b.end_grace_ms,
 				 b.period_s) &&
-		std::tie(s.width_mm, s.height_mm, s.width_px, s.height_px, s.centre_mm, s.tilt_deg) ==
+		std::tie(s.width_mm, s.height_mm, s.width_px, s.height_px, s.centre_mm,
+			 s.tilt_deg) ==
 			std::tie(t.width_mm, t.height_mm, t.width_px, t.height_px, t.centre_mm,
 				 t.tilt_deg);
 	if (!same_rules || !settings.enabled) {

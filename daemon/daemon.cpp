@@ -184,7 +184,9 @@ ReloadOutcome reload_config(const std::string &profile, Config &active, LivePart
 
 	const ReloadChanges changes = compare_configs(active, fresh);
 	std::string failures;
-	auto failed = [&](const std::string &why) { failures += (failures.empty() ? "" : "; ") + why; };
+	auto failed = [&](const std::string &why) {
+		failures += (failures.empty() ? "" : "; ") + why;
+	};
 	active.profiles.active = fresh.profiles.active;
 	active.tracker.min_fit_quality = fresh.tracker.min_fit_quality;
 	active.tracker.min_face_px = fresh.tracker.min_face_px;
@@ -207,19 +209,21 @@ ReloadOutcome reload_config(const std::string &profile, Config &active, LivePart
 			failed("pointer: " + error);
 	}
 	if (changes.attention) {
-		if (live.attention->reconfigure(fresh.attention, fresh.screen, live.publisher, error))
+		if (live.attention->reconfigure(fresh.attention, fresh.screen, live.publisher,
+						error))
 			active.attention = fresh.attention;
 		else
 			failed(error + " (the previous [attention] stays)");
 	}
 	active.screen = fresh.screen;
-	if ((changes.hid || changes.gpio) && !switch_outputs(fresh, active, *live.hid, *live.gpio, error))
+	if ((changes.hid || changes.gpio) &&
+	    !switch_outputs(fresh, active, *live.hid, *live.gpio, error))
 		failed(error);
 
 	const std::string applied = live_sections(changes);
 	const std::string restart = restart_sections(changes);
-	message = "reloaded " + active.source_path + " with profile " + active.profiles.active + ": " +
-		  (applied.empty() ? "no live setting changed" : "applied live: " + applied);
+	message = "reloaded " + active.source_path + " with profile " + active.profiles.active +
+		  ": " + (applied.empty() ? "no live setting changed" : "applied live: " + applied);
 	if (!restart.empty())
 		message += "; changed but needing a restart: " + restart;
 	if (!failures.empty())
