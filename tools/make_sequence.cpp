@@ -316,6 +316,10 @@ Point3d unit(const Point3d &p)
 	return n > 0 ? Point3d{p.x / n, p.y / n, p.z / n} : p;
 }
 
+// How far above the photo's upper lid the erased region reaches, in eye
+// widths: past its margin and lashes, onto lid skin.
+constexpr double kEraseLashBand = 0.14;
+
 // Vertical interpolation fill of the eye aperture (dilated): the photo's
 // own eye is replaced by skin from just above and below it.
 void erase_eye(cv::Mat &grey, const std::array<algo::Point2f, 6> &lids, std::uint64_t seed)
@@ -332,7 +336,10 @@ void erase_eye(cv::Mat &grey, const std::array<algo::Point2f, 6> &lids, std::uin
 		double dx = lids[k].x - cx, dy = lids[k].y - cy;
 		double u = dx * ux + dy * uy, v = -dx * uy + dy * ux;
 		u *= 1.12;
-		v = v * 1.25 + (v < 0 ? -0.05 : 0.05) * w;
+		// Upwards the photo's upper-lid margin and lash band go too: a closed
+		// lid covers them, and a fill sampled from them would leave a dark
+		// eye-shaped patch under the closed lid.
+		v = v * 1.25 + (v < 0 ? -kEraseLashBand : 0.05) * w;
 		grown[k] = {static_cast<float>(cx + u * ux - v * uy), static_cast<float>(cy + u * uy + v * ux)};
 	}
 	cv::Mat src = grey.clone();

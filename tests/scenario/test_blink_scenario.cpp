@@ -55,22 +55,28 @@ std::string json_string(const std::string &line, const std::string &key, std::si
 	return line.substr(p, line.find('"', p) - p);
 }
 
-// The sequence once per build dir (it is deterministic; about 10 s to make).
+// The sequence once per build dir and gazed-make-sequence build (it is
+// deterministic; about 10 s to make): remade when the scenario or the tool
+// changed.
 std::string make_sequence(const std::string &name, const std::string &scenario)
 {
 	std::filesystem::create_directories(dir());
 	const std::string out = dir() + "/" + name + ".gzrec";
 	const std::string script = dir() + "/" + name + ".scenario";
+	const std::string key = scenario + " | tool " +
+				std::to_string(std::filesystem::last_write_time(GAZED_MAKE_SEQUENCE)
+						       .time_since_epoch()
+						       .count());
 	std::string old;
 	if (std::filesystem::exists(script))
 		std::getline(std::ifstream(script), old);
-	if (old == scenario && std::filesystem::exists(out + ".truth.jsonl"))
+	if (old == key && std::filesystem::exists(out + ".truth.jsonl"))
 		return out;
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_MAKE_SEQUENCE + " --photo " +
 				kPhoto + " --out " + out + " --fps 30 --seed 5 --scenario '" + scenario +
 				"' > " + dir() + "/" + name + ".make.log 2>&1";
 	EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-	std::ofstream(script) << scenario << "\n";
+	std::ofstream(script) << key << "\n";
 	return out;
 }
 

@@ -5,10 +5,12 @@
 // the detector's canonical orientation. Prints precision and recall of
 // "closed", then `eyes: N crops, accuracy X%`.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -18,6 +20,7 @@
 
 #include "algo/eye_close_detector.h"
 #include "daemon/forest_file.h"
+#include "hal/replay/recording.h"
 #include "tools/eval/eval_registry.h"
 
 namespace gazed::eval {
@@ -99,13 +102,134 @@ void write_failures(const std::string &path, const std::vector<const Crop *> &fa
 			    shown, path.c_str());
 }
 
+// The six truth lids of one eye ("right" or "left") of a truth line of
+// gazed-make-sequence, and its closed flag; false when the eye is absent.
+bool truth_eye(const std::string &line, const char *eye, std::array<algo::Point2f, 6> &lids,
+	       bool &closed)
+{
+	const std::size_t at = line.find(std::string("\"") + eye + "\":{");
+	if (at == std::string::npos)
+		return false;
+	const std::size_t end = line.find('}', at);
+	const std::size_t c = line.find("\"closed\":", at);
+	const std::size_t l = line.find("\"lids_px\":[", at);
+	if (c == std::string::npos || l == std::string::npos || c > end || l > end)
+		return false;
+	closed = line.compare(c + 9, 4, "true") == 0;
+	const char *p = line.c_str() + l + 11;
+	for (auto &q : lids)
+		if (std::sscanf(p, "[%f,%f]", &q.x, &q.y) != 2)
+			return false;
+		else
+			p = std::strchr(p, ']') + 1, p += *p == ',';
+	return true;
+}
+
+float median(std::vector<float> v)
+{
+	if (v.empty())
+		return 0.0f;
+	std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+	return v[v.size() / 2];
+}
+
+// gazed-eval eyes --sequence REC: the detector on a gazed-make-sequence
+// recording, framed from the truth lids (not the tracker's landmarks): P(open)
+// medians per eye on truth-open and truth-closed frames, and accuracy at 0.5.
+// --failures PNG writes the canonical patches of the closed-truth frames
+// (each eye as the detector sees it, left mirrored) and of a few open ones.
+int run_sequence(const std::string &recording, const algo::EyeCloseDetector &detector,
+		 const std::string &montage_path)
+{
+	hal::RecordingReader reader;
+	std::string error;
+	if (!reader.open(recording, error)) {
+		std::fprintf(stderr, "gazed-eval eyes: %s\n", error.c_str());
+		return 5;
+	}
+	std::ifstream truth_file(recording + ".truth.jsonl");
+	std::vector<std::string> truth;
+	for (std::string l; std::getline(truth_file, l);)
+		truth.push_back(l);
+	if (truth.size() < 2) {
+		std::fprintf(stderr, "gazed-eval eyes: %s.truth.jsonl: missing or empty\n",
+			     recording.c_str());
+		return 5;
+	}
+	const int width = static_cast<int>(reader.header().width);
+	const int height = static_cast<int>(reader.header().height);
+	std::vector<std::uint8_t> pixels(reader.frame_bytes());
+	std::vector<float> p[2][2];	// [eye][closed]
+	int correct[2] = {}, total[2] = {};
+	std::vector<std::array<std::uint8_t, algo::kEyePatchPixels>> shown;
+	hal::RecordedFrame frame;
+	for (std::size_t index = 1;; ++index) {
+		const hal::RecordingStatus status = reader.read_next(frame, pixels, error);
+		if (status == hal::RecordingStatus::EndOfStream)
+			break;
+		if (status != hal::RecordingStatus::Ok) {
+			std::fprintf(stderr, "gazed-eval eyes: %s\n", error.c_str());
+			return 5;
+		}
+		if (index >= truth.size())
+			break;
+		const algo::GrayImageView view{ pixels.data(), width, height, width };
+		std::array<std::uint8_t, algo::kEyePatchPixels> pair[2];
+		bool both = true;
+		for (int e = 0; e < 2; ++e) {
+			std::array<algo::Point2f, 6> lids;
+			bool closed = false;
+			if (!truth_eye(truth[index], e == 0 ? "right" : "left", lids, closed)) {
+				both = false;
+				continue;
+			}
+			const algo::EyeSide side = e == 0 ? algo::EyeSide::Right : algo::EyeSide::Left;
+			const float open = detector.open_probability(view, lids, side);
+			p[e][closed].push_back(open);
+			++total[e];
+			correct[e] += (open < 0.5f) == closed;
+			algo::EyePatchFrame patch_frame;
+			if (algo::eye_patch_frame(lids, side, patch_frame))
+				algo::sample_eye_patch(view, patch_frame, pair[e].data());
+			both = both && (closed || index % 40 == 0);
+		}
+		if (both && shown.size() < 256) {
+			shown.push_back(pair[0]);
+			shown.push_back(pair[1]);
+		}
+	}
+	for (int e = 0; e < 2; ++e)
+		std::printf("%s eye: P(open) median %.3f on %zu closed-truth frames, %.3f on %zu open; "
+			    "accuracy %.1f%%\n", e == 0 ? "right" : "left", median(p[e][1]),
+			    p[e][1].size(), median(p[e][0]), p[e][0].size(),
+			    total[e] ? 100.0 * correct[e] / total[e] : 0.0);
+	if (!montage_path.empty() && !shown.empty()) {
+		const int scale = 4, cell = 24 * scale + 4, columns = 16;
+		const int rows = (static_cast<int>(shown.size()) + columns - 1) / columns;
+		cv::Mat sheet(rows * cell, columns * cell, CV_8UC1, cv::Scalar(40));
+		for (std::size_t k = 0; k < shown.size(); ++k) {
+			cv::Mat patch(24, 24, CV_8UC1, shown[k].data()), big;
+			cv::resize(patch, big, cv::Size(24 * scale, 24 * scale), 0, 0, cv::INTER_NEAREST);
+			big.copyTo(sheet(cv::Rect(static_cast<int>(k % columns) * cell + 2,
+						  static_cast<int>(k / columns) * cell + 2, 24 * scale,
+						  24 * scale)));
+		}
+		if (cv::imwrite(montage_path, sheet))
+			std::printf("patches: %zu (right, left pairs) in %s\n", shown.size(),
+				    montage_path.c_str());
+	}
+	return 0;
+}
+
 int run_eyes(int argc, char **argv)
 {
-	std::string dir, model_path = default_model_path(), failures_path;
+	std::string dir, model_path = default_model_path(), failures_path, sequence;
 	for (int i = 1; i < argc; ++i) {
 		const std::string arg = argv[i];
 		if ((arg == "--model" || arg == "--failures") && i + 1 < argc) {
 			(arg == "--model" ? model_path : failures_path) = argv[++i];
+		} else if (arg == "--sequence" && i + 1 < argc) {
+			sequence = argv[++i];
 		} else if (!arg.empty() && arg[0] != '-' && dir.empty()) {
 			dir = arg;
 		} else {
@@ -113,8 +237,9 @@ int run_eyes(int argc, char **argv)
 			return 2;
 		}
 	}
-	if (dir.empty()) {
-		std::fprintf(stderr, "usage: gazed-eval eyes DIR [--model FILE] [--failures PNG]\n");
+	if (dir.empty() == sequence.empty()) {
+		std::fprintf(stderr, "usage: gazed-eval eyes DIR [--model FILE] [--failures PNG]\n"
+				     "       gazed-eval eyes --sequence REC.gzrec [--model FILE] [--failures PNG]\n");
 		return 2;
 	}
 	algo::ForestModel forest;
@@ -129,6 +254,8 @@ int run_eyes(int argc, char **argv)
 		std::fprintf(stderr, "gazed-eval eyes: %s: %s\n", model_path.c_str(), error.c_str());
 		return 4;
 	}
+	if (!sequence.empty())
+		return run_sequence(sequence, detector, failures_path);
 	std::vector<Crop> crops;
 	if (!list_crops(dir + "/open", false, crops, error) ||
 	    !list_crops(dir + "/closed", true, crops, error)) {
