@@ -16,10 +16,11 @@ if(TARGET gazed-make-sequence)
     set_tests_properties(blink_scenario_${case} PROPERTIES LABELS scenario
       SKIP_RETURN_CODE ${GAZED_SKIP_CODE} TIMEOUT 600)
   endforeach()
-  # The eye-close model misses the subject's left eye closing on these
-  # sequences (docs/BLINK_SWITCH.md): 0 of 3 deliberate blinks.
+  # The eye-close model is only just "closed" on the right eye's closed lid
+  # from the tracker's landmarks (P(open) median ~0.52); the left eye's
+  # miss was the sequence maker's and is fixed (docs/BLINK_SWITCH.md).
   gazed_known_failing(blink_scenario_DeliberateBlinksTriggerOnceEach
-    "the eye stage sees both eyes closed on 1 of 51 closed frames")
+    "the eye stage sees both eyes closed on 18 of 51 closed frames (right eye P(open) ~0.52)")
   gazed_known_failing(blink_scenario_WinksAndDoubleBlinksToldApart
-    "the eye stage misses the left wink, the double blink and the blink")
+    "the eye stage misses the right eye closing: right wink, double blink and blink missed")
 endif()

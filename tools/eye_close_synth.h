@@ -52,6 +52,19 @@ struct EyeCloseSynthConfig {
 	// closed lid's downward lashes then range up to a thick dark band, as
 	// on real closed eyes (the renderer's default draws a thin line).
 	bool heavy_lashes = true;
+	// Opt-in, off by default (the shipped model is trained without them;
+	// docs/EYE_PIPELINE.md has what they gave): the look of real closed
+	// lids the renderer does not draw (lid_bands()): on this share of closed
+	// eyes a soft dark lash band along the closed seam, hanging below it and
+	// thickest mid-lid, with the closed lid's skin above brightened as a
+	// highlighted bulge; on this share of open eyes the same kind of band
+	// along the upper margin. Off, nothing is drawn from the random stream.
+	double closed_band_fraction = 0.0;
+	double open_band_fraction = 0.0;
+	// Opt-in sensor noise at patch scale (after the tone curve, before blur
+	// and JPEG): Gaussian, sigma uniform up to this many grey levels; 0: off
+	// (and no draw).
+	double patch_noise_max = 0.0;
 };
 
 struct EyeClosePatches {
@@ -138,8 +151,83 @@ inline void gaussian_blur_patch(std::uint8_t *patch, double sigma)
 
 } // namespace detail
 
-// What happens to a crop after it is cut, at 24x24: a tone curve, blur and
-// the JPEG round trip the CEW crops went through.
+// Lid bands (EyeCloseSynthConfig::closed_band_fraction): painted on the
+// rendered crop along the lid line in the eye's own frame (u along the true
+// corners, v down), before the patch is framed from the noisy landmarks.
+// Closed: the seam is the lower lid (the renderer shuts the upper onto it);
+// open: the upper lid's margin, the band lying on and above it.
+inline void lid_bands(eyesynth::EyeSample &sample, const EyeCloseSynthConfig &config,
+		      algo::SplitMix64 &rng)
+{
+	const bool closed = sample.openness < config.clear_closed_below;
+	const double fraction = closed ? config.closed_band_fraction : config.open_band_fraction;
+	if (config.closed_band_fraction <= 0.0 && config.open_band_fraction <= 0.0)
+		return;
+	// Every draw is made whether or not the band is painted (same stream).
+	const double draw = rng.uniform();
+	const double darkness = rng.range(0.25, 0.85);
+	const double thickness = rng.range(0.015, 0.06);	// sigma, eye widths
+	const double offset = rng.range(0.0, 0.05);	// centre below (closed), above (open)
+	const double skew = rng.range(-0.25, 0.25);	// where along the lid it is thickest
+	const double bulge = rng.range(0.0, 0.25);	// closed lid highlight
+	if (draw >= fraction)
+		return;
+	const auto &lm = sample.landmarks_true;
+	const double ox = lm[0].x, oy = lm[0].y;
+	const double W = std::hypot(lm[3].x - ox, lm[3].y - oy);
+	if (!(W > 1.0))
+		return;
+	const double ux = (lm[3].x - ox) / W, uy = (lm[3].y - oy) / W;
+	// The line in (u, v): corners at v = 0, the two middle lid points between.
+	const int mid_a = closed ? 5 : 1, mid_b = closed ? 4 : 2;
+	double pu[4] = { 0.0, 0.0, 0.0, W }, pv[4] = { 0.0, 0.0, 0.0, 0.0 };
+	for (int k = 0; k < 2; ++k) {
+		const algo::Point2f q = lm[k == 0 ? mid_a : mid_b];
+		const double dx = q.x - ox, dy = q.y - oy;
+		pu[k + 1] = dx * ux + dy * uy;
+		pv[k + 1] = -dx * uy + dy * ux;
+	}
+	if (!(pu[1] > 0.0 && pu[2] > pu[1] && W > pu[2]))
+		return;
+	const auto line_v = [&](double u) {
+		for (int k = 0; k < 3; ++k)
+			if (u <= pu[k + 1]) {
+				const double t = (u - pu[k]) / (pu[k + 1] - pu[k]);
+				// Cosine ease between the points.
+				const double e = 0.5 - 0.5 * std::cos(M_PI * t);
+				return pv[k] + (pv[k + 1] - pv[k]) * e;
+			}
+		return 0.0;
+	};
+	const double sigma = std::max(0.5, thickness * W);
+	const double centre_shift = (closed ? 1.0 : -1.0) * offset * W;
+	eyesynth::GrayImage &image = sample.image;
+	for (int y = 0; y < image.height; ++y)
+		for (int x = 0; x < image.width; ++x) {
+			const double dx = x - ox, dy = y - oy;
+			const double u = dx * ux + dy * uy, v = -dx * uy + dy * ux;
+			if (u < -0.1 * W || u > 1.1 * W)
+				continue;
+			const double un = std::clamp(u / W, 0.0, 1.0);
+			const double along = std::clamp(un + skew * un * (1.0 - un), 0.0, 1.0);
+			const double taper = std::pow(std::sin(M_PI * along), 0.6);
+			const double lv = line_v(std::clamp(u, 0.0, W));
+			// Thicker mid-lid, thin at the corners.
+			const double s = sigma * (0.4 + 0.6 * taper);
+			const double dv = v - (lv + centre_shift * taper);
+			double value = image.at(x, y);
+			if (closed && bulge > 0.0) {
+				const double db = (v - (lv - 0.15 * W)) / (0.12 * W);
+				value *= 1.0 + bulge * std::exp(-0.5 * db * db) * taper;
+			}
+			value *= 1.0 - darkness * taper * std::exp(-0.5 * dv * dv / (s * s));
+			image.at(x, y) =
+				static_cast<std::uint8_t>(std::clamp(value + 0.5, 0.0, 255.0));
+		}
+}
+
+// What happens to a crop after it is cut, at 24x24: a tone curve, noise,
+// blur and the JPEG round trip the CEW crops went through.
 inline void patch_effects(std::uint8_t *patch, const EyeCloseSynthConfig &config, algo::SplitMix64 &rng)
 {
 	const double gamma = std::exp(detail::clipped_gaussian(rng, config.gamma_sigma));
@@ -147,11 +235,18 @@ inline void patch_effects(std::uint8_t *patch, const EyeCloseSynthConfig &config
 	const double sigma = rng.range(0.3, config.patch_blur_max_sigma);
 	const bool jpeg = rng.uniform() < config.patch_jpeg_fraction;
 	const int quality = rng.in(40, 95);
+	const double noise =
+		config.patch_noise_max > 0.0 ? rng.range(0.0, config.patch_noise_max) : 0.0;
 	std::uint8_t lut[256];
 	for (int v = 0; v < 256; ++v)
 		lut[v] = static_cast<std::uint8_t>(std::clamp(255.0 * std::pow(v / 255.0, gamma) + 0.5, 0.0, 255.0));
 	for (int k = 0; k < algo::kEyePatchPixels; ++k)
 		patch[k] = lut[patch[k]];
+	if (noise > 0.0)
+		for (int k = 0; k < algo::kEyePatchPixels; ++k) {
+			const double value = patch[k] + noise * detail::gaussian(rng) + 0.5;
+			patch[k] = static_cast<std::uint8_t>(std::clamp(value, 0.0, 255.0));
+		}
 	if (blur)
 		detail::gaussian_blur_patch(patch, sigma);
 	if (jpeg) {
@@ -231,6 +326,9 @@ inline bool make_eye_close_patches(const EyeCloseSynthConfig &config, EyeClosePa
 			return;
 		}
 		algo::SplitMix64 rng{ config.seed * 0x9e3779b97f4a7c15ull + static_cast<std::uint64_t>(i) * 7919u + 17u };
+		if (config.clear_only || sample.openness < config.clear_closed_below ||
+		    sample.openness > config.clear_open_above)
+			lid_bands(sample, config, rng);
 		// An open eye whose lids hide the pupil (looking far down; the
 		// renderer calls it closed) is neither clear case.
 		const bool clear = sample.openness < config.clear_closed_below ||

@@ -317,12 +317,17 @@ Point3d unit(const Point3d &p)
 }
 
 // How far above the photo's upper lid the erased region reaches, in eye
-// widths: past its margin and lashes, onto lid skin.
-constexpr double kEraseLashBand = 0.14;
+// widths: for an open eye just past the aperture (the photo's lid margin and
+// lashes stay, above the rendered eye); for a closed one past the margin and
+// lashes too, onto lid skin (the closing lid covers them; filled from them, a
+// closed lid kept a dark eye-shaped patch).
+constexpr double kEraseAboveOpen = 0.05;
+constexpr double kEraseAboveClosed = 0.14;
 
 // Vertical interpolation fill of the eye aperture (dilated): the photo's
 // own eye is replaced by skin from just above and below it.
-void erase_eye(cv::Mat &grey, const std::array<algo::Point2f, 6> &lids, std::uint64_t seed)
+void erase_eye(cv::Mat &grey, const std::array<algo::Point2f, 6> &lids, double above,
+	       std::uint64_t seed)
 {
 	double ex = lids[3].x - lids[0].x, ey = lids[3].y - lids[0].y;
 	double w = std::hypot(ex, ey);
@@ -336,10 +341,7 @@ void erase_eye(cv::Mat &grey, const std::array<algo::Point2f, 6> &lids, std::uin
 		double dx = lids[k].x - cx, dy = lids[k].y - cy;
 		double u = dx * ux + dy * uy, v = -dx * uy + dy * ux;
 		u *= 1.12;
-		// Upwards the photo's upper-lid margin and lash band go too: a closed
-		// lid covers them, and a fill sampled from them would leave a dark
-		// eye-shaped patch under the closed lid.
-		v = v * 1.25 + (v < 0 ? -kEraseLashBand : 0.05) * w;
+		v = v * 1.25 + (v < 0 ? -above : 0.05) * w;
 		grown[k] = {static_cast<float>(cx + u * ux - v * uy), static_cast<float>(cy + u * uy + v * ux)};
 	}
 	cv::Mat src = grey.clone();
@@ -580,9 +582,27 @@ int main(int argc, char **argv)
 		ap.vein_amount = 0.15;
 		ap.texture_seed = rng.next();
 	}
-	cv::Mat erased = base.clone();
-	for (int e = 0; e < 2; e++)
-		erase_eye(erased, lids0[e], rng.next());
+	// The photo with its eyes erased for open lids, and for shut ones; a
+	// frame blends the two over each eye by its closure (1 - openness).
+	cv::Mat erased = base.clone(), erased_shut = base.clone();
+	cv::Rect eye_box[2];
+	for (int e = 0; e < 2; e++) {
+		const std::uint64_t seed = rng.next();
+		erase_eye(erased, lids0[e], kEraseAboveOpen, seed);
+		erase_eye(erased_shut, lids0[e], kEraseAboveClosed, seed);
+		float minx = 1e9f, maxx = -1e9f, miny = 1e9f, maxy = -1e9f;
+		for (const auto &p : lids0[e]) {
+			minx = std::min(minx, p.x);
+			maxx = std::max(maxx, p.x);
+			miny = std::min(miny, p.y);
+			maxy = std::max(maxy, p.y);
+		}
+		const float ew = maxx - minx;
+		eye_box[e] = cv::Rect(static_cast<int>(minx - ew), static_cast<int>(miny - ew),
+				      static_cast<int>(3 * ew), static_cast<int>(maxy - miny + 2 * ew)) &
+			     cv::Rect(0, 0, base.cols, base.rows);
+	}
+	cv::Mat blended = erased.clone();
 
 	// The face plane for the warp: through the head origin, facing the camera.
 	const Point3d n0 = mat_vec(r0, Point3d{0, 0, -1});
@@ -739,7 +759,18 @@ int main(int argc, char **argv)
 		if (!state.face) {
 			frame.setTo(cv::Scalar(118));
 		} else {
-			cv::warpPerspective(erased, frame, Hm, frame.size(), cv::INTER_LINEAR,
+			const cv::Mat *source = &erased;
+			for (int e = 0; e < 2; e++) {
+				const double shut = std::clamp(1.0 - state.openness[e], 0.0, 1.0);
+				if (shut <= 0.0 || eye_box[e].empty())
+					continue;
+				if (source == &erased)
+					erased.copyTo(blended);
+				cv::addWeighted(erased(eye_box[e]), 1.0 - shut, erased_shut(eye_box[e]), shut, 0.0,
+						blended(eye_box[e]));
+				source = &blended;
+			}
+			cv::warpPerspective(*source, frame, Hm, frame.size(), cv::INTER_LINEAR,
 					    out_shift != 0.0 ? cv::BORDER_CONSTANT : cv::BORDER_REPLICATE,
 					    cv::Scalar(118));
 			// A face sliding out has no eye truth for the whole segment
