@@ -179,6 +179,8 @@ bool EyeObserver::configure(const ForestModel &iris_forest, const EyeObserverCon
 	EyeRegionConfig region = config.region;
 	region.low_percentile = config.features.low_percentile;
 	region.high_percentile = config.features.high_percentile;
+	region.min_eye_width_roi = static_cast<float>(config.features.roi_min_eye_width);
+	region.max_eye_width_roi = static_cast<float>(config.features.roi_max_eye_width);
 	if (!layout_.generate(config.features, error) || !preprocessor_.configure(region, error))
 		return false;
 	config_ = config;

@@ -120,6 +120,10 @@ bool EyePreprocessor::configure(const EyeRegionConfig &config, std::string &erro
 			std::to_string(static_cast<int>(kMaxEyeRoiWidth / 1.5f)) + "]";
 		return false;
 	}
+	if (!(config.min_eye_width_roi >= 2.0f && config.min_eye_width_roi <= config.max_eye_width_roi)) {
+		error = "eye region: min_eye_width_roi must lie in [2, max_eye_width_roi]";
+		return false;
+	}
 	if (config.low_percentile < 0 || config.high_percentile > 100 ||
 	    config.low_percentile >= config.high_percentile) {
 		error = "eye region: need 0 <= low_percentile < high_percentile <= 100";
@@ -158,7 +162,8 @@ bool EyePreprocessor::prepare(const GrayImageView &image,
 	if (cx < 0.0f || cy < 0.0f || cx >= static_cast<float>(image.width) ||
 	    cy >= static_cast<float>(image.height))
 		return false;
-	const float scale = std::min(1.0f, config_.max_eye_width_roi / eye_width);
+	const float scale = eye_width < config_.min_eye_width_roi ? config_.min_eye_width_roi / eye_width
+								  : std::min(1.0f, config_.max_eye_width_roi / eye_width);
 	const float box_w = (max_x - min_x + 2.0f * config_.margin_x * eye_width) * scale;
 	const float box_h = (max_y - min_y + 2.0f * config_.margin_y * eye_width) * scale;
 	const int w = std::clamp(static_cast<int>(std::ceil(box_w)), 8, kMaxEyeRoiWidth);
@@ -172,36 +177,63 @@ bool EyePreprocessor::prepare(const GrayImageView &image,
 	out.roi_scale = scale;
 	out.roi_origin = origin;
 
-	// Resample (area average when downscaling) with the pad, clamped at the
-	// image's borders; the source columns once per eye, not per pixel.
+	// Resample with the pad, clamped at the image's borders: bilinear when
+	// upsampling, area average when downscaling, the pixels themselves at
+	// scale 1; the source columns once per eye, not per pixel.
 	const float inv = 1.0f / scale;
-	const int footprint = std::max(1, static_cast<int>(std::lround(inv)));
 	const int padded_w = w + 2 * kEyeRoiPad;
-	const float first_x = origin.x - 0.5f * static_cast<float>(footprint - 1);
-	for (int x = 0; x < padded_w; ++x)
-		columns_[x] = static_cast<int>(std::lround(first_x + static_cast<float>(x - kEyeRoiPad) * inv));
 	const long last_x = image.width - 1, last_y = image.height - 1;
-	for (int y = -kEyeRoiPad; y < h + kEyeRoiPad; ++y) {
-		std::uint8_t *row = &padded_[padded_index(-kEyeRoiPad, y)];
-		const float image_y = origin.y + static_cast<float>(y) * inv;
-		if (footprint == 1) {
-			const long iy = std::clamp(std::lround(image_y), 0L, last_y);
-			const std::uint8_t *src = image.data + iy * image.stride;
-			for (int x = 0; x < padded_w; ++x)
-				row[x] = src[std::clamp(long(columns_[x]), 0L, last_x)];
-			continue;
-		}
-		const long y0 = std::lround(image_y - 0.5f * static_cast<float>(footprint - 1));
+	if (scale > 1.0f) {
 		for (int x = 0; x < padded_w; ++x) {
-			const long x0 = columns_[x];
-			int sum = 0;
-			for (int dy = 0; dy < footprint; ++dy) {
-				const long iy = std::clamp(y0 + dy, 0L, last_y);
-				const std::uint8_t *src = image.data + iy * image.stride;
-				for (int dx = 0; dx < footprint; ++dx)
-					sum += src[std::clamp(x0 + dx, 0L, last_x)];
+			const float sx = origin.x + static_cast<float>(x - kEyeRoiPad) * inv;
+			const float fx = std::floor(sx);
+			columns_[x] = static_cast<int>(fx);
+			column_weights_[x] = static_cast<int>(std::lround((sx - fx) * 256.0f));
+		}
+		for (int y = -kEyeRoiPad; y < h + kEyeRoiPad; ++y) {
+			std::uint8_t *row = &padded_[padded_index(-kEyeRoiPad, y)];
+			const float sy = origin.y + static_cast<float>(y) * inv;
+			const float fy = std::floor(sy);
+			const int wy = static_cast<int>(std::lround((sy - fy) * 256.0f));
+			const long iy = static_cast<long>(fy);
+			const std::uint8_t *r0 = image.data + std::clamp(iy, 0L, last_y) * image.stride;
+			const std::uint8_t *r1 = image.data + std::clamp(iy + 1, 0L, last_y) * image.stride;
+			for (int x = 0; x < padded_w; ++x) {
+				const long x0 = std::clamp(long(columns_[x]), 0L, last_x);
+				const long x1 = std::clamp(long(columns_[x]) + 1, 0L, last_x);
+				const int wx = column_weights_[x];
+				const int top = r0[x0] * (256 - wx) + r0[x1] * wx;
+				const int bottom = r1[x0] * (256 - wx) + r1[x1] * wx;
+				row[x] = static_cast<std::uint8_t>((top * (256 - wy) + bottom * wy + 32768) >> 16);
 			}
-			row[x] = static_cast<std::uint8_t>(sum / (footprint * footprint));
+		}
+	} else {
+		const int footprint = std::max(1, static_cast<int>(std::lround(inv)));
+		const float first_x = origin.x - 0.5f * static_cast<float>(footprint - 1);
+		for (int x = 0; x < padded_w; ++x)
+			columns_[x] = static_cast<int>(std::lround(first_x + static_cast<float>(x - kEyeRoiPad) * inv));
+		for (int y = -kEyeRoiPad; y < h + kEyeRoiPad; ++y) {
+			std::uint8_t *row = &padded_[padded_index(-kEyeRoiPad, y)];
+			const float image_y = origin.y + static_cast<float>(y) * inv;
+			if (footprint == 1) {
+				const long iy = std::clamp(std::lround(image_y), 0L, last_y);
+				const std::uint8_t *src = image.data + iy * image.stride;
+				for (int x = 0; x < padded_w; ++x)
+					row[x] = src[std::clamp(long(columns_[x]), 0L, last_x)];
+				continue;
+			}
+			const long y0 = std::lround(image_y - 0.5f * static_cast<float>(footprint - 1));
+			for (int x = 0; x < padded_w; ++x) {
+				const long x0 = columns_[x];
+				int sum = 0;
+				for (int dy = 0; dy < footprint; ++dy) {
+					const long iy = std::clamp(y0 + dy, 0L, last_y);
+					const std::uint8_t *src = image.data + iy * image.stride;
+					for (int dx = 0; dx < footprint; ++dx)
+						sum += src[std::clamp(x0 + dx, 0L, last_x)];
+				}
+				row[x] = static_cast<std::uint8_t>(sum / (footprint * footprint));
+			}
 		}
 	}
 

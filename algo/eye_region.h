@@ -73,8 +73,15 @@ struct EyeRegionConfig {
 	// in eye widths (the iris can show above the upper-lid landmarks).
 	float margin_x = 0.25f;
 	float margin_y = 0.40f;
-	// Eyes wider than this (ROI px, corner to corner) are downscaled into
-	// the ROI, so the per-eye cost stays bounded.
+	// Eyes narrower than min_eye_width_roi (image px, corner to corner) are
+	// upsampled (bilinear) to it, so no eye is sampled coarser than the
+	// reference eye the classifier's offsets are drawn on (30 px): below
+	// it the offsets round onto a few pixels and the 3x3 opening of the
+	// silhouette erases an iris only 3-4 px tall. Eyes wider than
+	// max_eye_width_roi are downscaled (area average) to it, so the
+	// per-eye cost stays bounded. Between the two the ROI is the image's
+	// own pixels. Both are the model's (IrisFeatureParams).
+	float min_eye_width_roi = 30.0f;
 	float max_eye_width_roi = 48.0f;
 	// o_eye's grey levels are stretched so these percentiles become 0 and
 	// 255, for the classifier and Canny alike (light and camera gain vary).
@@ -124,6 +131,7 @@ private:
 	EyeSide side_ = EyeSide::Right;
 	RectI box_;
 	std::array<int, kPaddedRoiWidth> columns_{};
+	std::array<int, kPaddedRoiWidth> column_weights_{};	// bilinear, Q8, of columns_ + 1
 	std::array<float, kMaxLidSteps> upper_{};
 	std::array<float, kMaxLidSteps> lower_{};
 };

@@ -18,6 +18,8 @@ std::map<std::string, std::string> iris_params_to_strings(const IrisFeatureParam
 		{ "layout_seed", std::to_string(params.layout_seed) },
 		{ "low_percentile", std::to_string(params.low_percentile) },
 		{ "high_percentile", std::to_string(params.high_percentile) },
+		{ "roi_min_eye_width", std::to_string(params.roi_min_eye_width) },
+		{ "roi_max_eye_width", std::to_string(params.roi_max_eye_width) },
 	};
 }
 
@@ -51,16 +53,28 @@ bool iris_params_from_strings(const std::map<std::string, std::string> &strings,
 			      IrisFeatureParams &out, std::string &error)
 {
 	long long version = 0, patch = 0, features = 0, seed = 0, low = 0, high = 0;
-	if (!get_integer(strings, "layout_version", 0, 1000000, version, error) ||
+	long long min_width = 0, max_width = 0;
+	// The version first: an older model lacks the newer keys.
+	if (!get_integer(strings, "layout_version", 0, 1000000, version, error))
+		return false;
+	if (version != kIrisFeatureLayoutVersion) {
+		error = "iris model: feature layout version " + std::to_string(version) +
+			", this build computes version " + std::to_string(kIrisFeatureLayoutVersion) +
+			" (retrain it with gazed-train-iris)";
+		return false;
+	}
+	if (
 	    !get_integer(strings, "patch_size", 3, 31, patch, error) ||
 	    !get_integer(strings, "num_features", 1, kMaxIrisFeatures, features, error) ||
 	    !get_integer(strings, "layout_seed", 0, -1, seed, error) ||
 	    !get_integer(strings, "low_percentile", 0, 100, low, error) ||
-	    !get_integer(strings, "high_percentile", 0, 100, high, error))
+	    !get_integer(strings, "high_percentile", 0, 100, high, error) ||
+	    !get_integer(strings, "roi_min_eye_width", 2, 64, min_width, error) ||
+	    !get_integer(strings, "roi_max_eye_width", 8, 64, max_width, error))
 		return false;
-	if (version != kIrisFeatureLayoutVersion) {
-		error = "iris model: feature layout version " + std::to_string(version) +
-			", this build computes version " + std::to_string(kIrisFeatureLayoutVersion);
+	if (min_width > max_width) {
+		error = "iris model: roi_min_eye_width " + std::to_string(min_width) + " exceeds roi_max_eye_width " +
+			std::to_string(max_width);
 		return false;
 	}
 	IrisFeatureParams params;
@@ -69,6 +83,8 @@ bool iris_params_from_strings(const std::map<std::string, std::string> &strings,
 	params.layout_seed = static_cast<std::uint64_t>(seed);
 	params.low_percentile = static_cast<int>(low);
 	params.high_percentile = static_cast<int>(high);
+	params.roi_min_eye_width = static_cast<int>(min_width);
+	params.roi_max_eye_width = static_cast<int>(max_width);
 	out = params;
 	return true;
 }

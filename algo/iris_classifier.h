@@ -20,7 +20,10 @@ namespace gazed::algo {
 
 // The model file's kind (daemon/forest_file.h) and the parameters it carries.
 inline constexpr const char *kIrisModelKind = "iris-pixel";
-inline constexpr int kIrisFeatureLayoutVersion = 1;
+// 2: eyes narrower than roi_min_eye_width are upsampled into the ROI (1:
+// they were not); a version-1 model was trained on other pixels and is
+// refused.
+inline constexpr int kIrisFeatureLayoutVersion = 2;
 inline constexpr int kMaxIrisFeatures = 4096;
 
 struct IrisFeatureParams {
@@ -30,10 +33,13 @@ struct IrisFeatureParams {
 	// The ROI preparation the model was trained with (EyeRegionConfig).
 	int low_percentile = 2;
 	int high_percentile = 98;
+	int roi_min_eye_width = 30;	// EyeRegionConfig::min_eye_width_roi
+	int roi_max_eye_width = 48;	// EyeRegionConfig::max_eye_width_roi
 };
 
 // As the strings stored in the model file: "layout_version", "patch_size",
-// "num_features", "layout_seed", "low_percentile", "high_percentile".
+// "num_features", "layout_seed", "low_percentile", "high_percentile",
+// "roi_min_eye_width", "roi_max_eye_width".
 std::map<std::string, std::string> iris_params_to_strings(const IrisFeatureParams &params);
 // Fails naming the key that is missing or out of range, or a layout version
 // this build does not compute.

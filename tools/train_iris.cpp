@@ -6,12 +6,15 @@
 // and writes DIR/iris.gzforest with the first --trees trees. Deterministic:
 // the same options give the same file.
 //
-// Options: --eyes N (training eyes, 2500), --pixels-per-eye K (48),
+// Options: --eyes N (training eyes, 5000), --pixels-per-eye K (48),
 // --test-eyes M (300), --trees T (shipped, 12), --train-trees N (trained for
 // the curve, 16; at least T), --depth D (13), --min-samples S (10), --candidates C
 // (512), --features F (1024), --thresholds B (32), --seed S (1),
 // --threads J (2), --dump DIR (PNGs of the first test eyes: ROI, I_prob,
-// o_sil with edges, label). The defaults made models/iris.gzforest.
+// o_sil with edges, label), --evaluate FILE (no training: the curve of an
+// existing model on the same held-out eyes, its own feature parameters;
+// --models-dir is then not needed and nothing is written). The defaults
+// made models/iris.gzforest.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -32,6 +35,7 @@
 #include "daemon/forest_file.h"
 #include "tools/eyesynth/eye_synth.h"
 #include "tools/eye_observer_bench.h"
+#include "tools/iris_model_file.h"
 #include "tools/iris_training.h"
 
 using namespace gazed;
@@ -40,7 +44,7 @@ namespace {
 
 struct Options {
 	std::string models_dir;
-	int eyes = 2500;
+	int eyes = 5000;
 	int pixels_per_eye = 48;
 	int test_eyes = 300;
 	int trees = 12;
@@ -53,6 +57,7 @@ struct Options {
 	std::uint64_t seed = 1;
 	int threads = 2;
 	std::string dump_dir;	// PGMs of the first test eyes: ROI, I_prob, o_sil
+	std::string evaluate;	// a model to evaluate instead of training one
 };
 
 double seconds_since(std::chrono::steady_clock::time_point start)
@@ -75,6 +80,10 @@ bool parse(int argc, char **argv, Options &o)
 		}
 		if (arg == "--dump") {
 			o.dump_dir = value;
+			continue;
+		}
+		if (arg == "--evaluate") {
+			o.evaluate = value;
 			continue;
 		}
 		char *end = nullptr;
@@ -100,7 +109,7 @@ bool parse(int argc, char **argv, Options &o)
 			return false;
 		}
 	}
-	if (o.models_dir.empty()) {
+	if (o.models_dir.empty() && o.evaluate.empty()) {
 		std::fprintf(stderr, "usage: gazed-train-iris --models-dir DIR [--eyes N] [--trees T] ...\n");
 		return false;
 	}
@@ -118,7 +127,7 @@ bool parse(int argc, char **argv, Options &o)
 eyesynth::EyeSynthParams synth_params()
 {
 	eyesynth::EyeSynthParams p;
-	p.eye_width_min_px = 14.0;
+	p.eye_width_min_px = 12.0;
 	p.eye_width_max_px = 80.0;
 	p.closed_fraction = 0.1;
 	p.half_fraction = 0.15;
@@ -181,6 +190,8 @@ int main(int argc, char **argv)
 	algo::EyeRegionConfig region = observer_config.region;
 	region.low_percentile = feature_params.low_percentile;
 	region.high_percentile = feature_params.high_percentile;
+	region.min_eye_width_roi = static_cast<float>(feature_params.roi_min_eye_width);
+	region.max_eye_width_roi = static_cast<float>(feature_params.roi_max_eye_width);
 	algo::IrisFeatureLayout layout;
 	algo::EyePreprocessor prep;
 	if (!layout.generate(feature_params, error) || !prep.configure(region, error)) {
@@ -188,81 +199,91 @@ int main(int argc, char **argv)
 		return 2;
 	}
 
-	// Training rows.
 	const auto start = std::chrono::steady_clock::now();
-	eyesynth::EyeSynth synth(o.seed, synth_params());
-	algo::SplitMix64 pick{ o.seed * 7919 + 13 };
-	algo::IrisFeatureTable table;
 	auto obs = std::make_unique<algo::EyeObservation>();
-	algo::TrainingSet set;
-	set.num_features = o.features;
-	set.features.reserve(std::size_t(o.eyes) * o.pixels_per_eye * o.features);
-	eyesynth::EyeSample sample;
-	int used_eyes = 0;
-	for (int e = 0; e < o.eyes; ++e) {
-		if (!synth.next(sample, error)) {
-			std::fprintf(stderr, "gazed-train-iris: synthetic eye %d: %s\n", e, error.c_str());
+	algo::ForestModel forest;
+	double train_seconds = 0.0;
+	if (!o.evaluate.empty()) {
+		if (!load_iris_model(o.evaluate, forest, observer_config, error)) {
+			std::fprintf(stderr, "gazed-train-iris: %s\n", error.c_str());
 			return 1;
 		}
-		if (!prep.prepare(sample.image.view(), sample.landmarks, sample.side, *obs))
-			continue;
-		table.map(layout, prep);
-		if (iris_training::append_pixels(table, prep, sample, *obs, o.pixels_per_eye, pick, set.features,
-						 set.labels) > 0)
-			++used_eyes;
-		if ((e + 1) % 500 == 0) {
-			std::printf("\rrendering eyes %d/%d", e + 1, o.eyes);
-			std::fflush(stdout);
+		o.trees = o.train_trees = forest.num_trees;
+		std::printf("evaluating %s (%d trees)\n", o.evaluate.c_str(), forest.num_trees);
+	} else {
+		// Training rows.
+		eyesynth::EyeSynth synth(o.seed, synth_params());
+		algo::SplitMix64 pick{ o.seed * 7919 + 13 };
+		algo::IrisFeatureTable table;
+		algo::TrainingSet set;
+		set.num_features = o.features;
+		set.features.reserve(std::size_t(o.eyes) * o.pixels_per_eye * o.features);
+		eyesynth::EyeSample sample;
+		int used_eyes = 0;
+		for (int e = 0; e < o.eyes; ++e) {
+			if (!synth.next(sample, error)) {
+				std::fprintf(stderr, "gazed-train-iris: synthetic eye %d: %s\n", e, error.c_str());
+				return 1;
+			}
+			if (!prep.prepare(sample.image.view(), sample.landmarks, sample.side, *obs))
+				continue;
+			table.map(layout, prep);
+			if (iris_training::append_pixels(table, prep, sample, *obs, o.pixels_per_eye, pick, set.features,
+							 set.labels) > 0)
+				++used_eyes;
+			if ((e + 1) % 500 == 0) {
+				std::printf("\rrendering eyes %d/%d", e + 1, o.eyes);
+				std::fflush(stdout);
+			}
 		}
-	}
-	set.num_samples = int(set.labels.size());
-	const long positives = std::count(set.labels.begin(), set.labels.end(), 1);
-	std::printf("\r%d eyes (%d with an eye region), %d pixels (%.1f%% iris/pupil) x %d features, %.1f s\n",
-		    o.eyes, used_eyes, set.num_samples, 100.0 * positives / std::max(1, set.num_samples),
-		    o.features, seconds_since(start));
+		set.num_samples = int(set.labels.size());
+		const long positives = std::count(set.labels.begin(), set.labels.end(), 1);
+		std::printf("\r%d eyes (%d with an eye region), %d pixels (%.1f%% iris/pupil) x %d features, %.1f s\n",
+			    o.eyes, used_eyes, set.num_samples, 100.0 * positives / std::max(1, set.num_samples),
+			    o.features, seconds_since(start));
 
-	algo::ForestTrainingConfig config;
-	config.num_trees = o.train_trees;
-	config.max_depth = o.depth;
-	config.min_samples_split = o.min_samples;
-	config.candidate_features_per_node = o.candidates;
-	config.thresholds_per_feature = o.thresholds;
-	config.bootstrap_fraction = 1.0;
-	config.seed = o.seed;
-	const int threads = o.threads;
-	const auto parallel_for = [threads](int count, const std::function<void(int)> &body) {
-		std::atomic<int> next{ 0 };
-		const auto work = [&]() {
-			for (int i = next++; i < count; i = next++)
-				body(i);
+		algo::ForestTrainingConfig config;
+		config.num_trees = o.train_trees;
+		config.max_depth = o.depth;
+		config.min_samples_split = o.min_samples;
+		config.candidate_features_per_node = o.candidates;
+		config.thresholds_per_feature = o.thresholds;
+		config.bootstrap_fraction = 1.0;
+		config.seed = o.seed;
+		const int threads = o.threads;
+		const auto parallel_for = [threads](int count, const std::function<void(int)> &body) {
+			std::atomic<int> next{ 0 };
+			const auto work = [&]() {
+				for (int i = next++; i < count; i = next++)
+					body(i);
+			};
+			std::vector<std::thread> pool;
+			for (int t = 1; t < threads; ++t)
+				pool.emplace_back(work);
+			work();
+			for (std::thread &thread : pool)
+				thread.join();
 		};
-		std::vector<std::thread> pool;
-		for (int t = 1; t < threads; ++t)
-			pool.emplace_back(work);
-		work();
-		for (std::thread &thread : pool)
-			thread.join();
-	};
-	std::mutex progress_mutex;
-	const auto train_start = std::chrono::steady_clock::now();
-	const auto progress = [&](int done, int total) {
-		std::lock_guard<std::mutex> lock(progress_mutex);
-		const double elapsed = seconds_since(train_start);
-		std::printf("\rtraining trees %d/%d, %.0f s, about %.0f s left ", done, total, elapsed,
-			    elapsed / done * (total - done));
-		std::fflush(stdout);
-	};
-	std::printf("training %d trees, depth %d, min %d samples, %d candidates x %d thresholds, %d thread(s)\n",
-		    config.num_trees, config.max_depth, config.min_samples_split,
-		    config.candidate_features_per_node, config.thresholds_per_feature, threads);
-	algo::ForestModel forest;
-	if (!algo::train_forest(config, set, forest, error, progress, parallel_for)) {
-		std::fprintf(stderr, "\ngazed-train-iris: %s\n", error.c_str());
-		return 1;
+		std::mutex progress_mutex;
+		const auto train_start = std::chrono::steady_clock::now();
+		const auto progress = [&](int done, int total) {
+			std::lock_guard<std::mutex> lock(progress_mutex);
+			const double elapsed = seconds_since(train_start);
+			std::printf("\rtraining trees %d/%d, %.0f s, about %.0f s left ", done, total, elapsed,
+				    elapsed / done * (total - done));
+			std::fflush(stdout);
+		};
+		std::printf("training %d trees, depth %d, min %d samples, %d candidates x %d thresholds, %d thread(s)\n",
+			    config.num_trees, config.max_depth, config.min_samples_split,
+			    config.candidate_features_per_node, config.thresholds_per_feature, threads);
+		if (!algo::train_forest(config, set, forest, error, progress, parallel_for)) {
+			std::fprintf(stderr, "\ngazed-train-iris: %s\n", error.c_str());
+			return 1;
+		}
+		train_seconds = seconds_since(train_start);
+		std::printf("\ntrained in %.1f s, %zu nodes\n", train_seconds, forest.nodes.size());
+		set = algo::TrainingSet();
 	}
-	const double train_seconds = seconds_since(train_start);
-	std::printf("\ntrained in %.1f s, %zu nodes\n", train_seconds, forest.nodes.size());
-	set = algo::TrainingSet();
 
 	// Held-out synthetic eyes (another seed), rendered once.
 	eyesynth::EyeSynth test_synth(o.seed + 1000003, synth_params());
@@ -349,6 +370,8 @@ int main(int argc, char **argv)
 		std::fflush(stdout);
 	}
 
+	if (!o.evaluate.empty())
+		return 0;
 	const algo::ForestModel shipped = iris_training::first_trees(forest, o.trees);
 	const std::string path = o.models_dir + "/iris.gzforest";
 	if (!daemon::save_forest(path, shipped, algo::kIrisModelKind, algo::iris_params_to_strings(feature_params),

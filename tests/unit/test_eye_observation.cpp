@@ -147,11 +147,12 @@ Shipped &shipped()
 
 // Open, visible-pupil eyes at webcam-to-photo widths, another seed than the
 // trainer's.
-std::vector<eyesynth::EyeSample> open_eyes(int count, std::uint64_t seed)
+std::vector<eyesynth::EyeSample> open_eyes(int count, std::uint64_t seed, double min_width = 24.0,
+					   double max_width = 60.0)
 {
 	eyesynth::EyeSynthParams params;
-	params.eye_width_min_px = 24.0;
-	params.eye_width_max_px = 60.0;
+	params.eye_width_min_px = min_width;
+	params.eye_width_max_px = max_width;
 	params.closed_fraction = 0.0;
 	params.half_fraction = 0.0;
 	eyesynth::EyeSynth synth(seed, params);
@@ -191,6 +192,55 @@ TEST(EyeRegion, MaskHoldsTheRenderedIris)
 	// and the iris takes a good part of o_eye.
 	EXPECT_GT(double(label_inside) / label_pixels, 0.93);
 	EXPECT_GT(double(mask_label) / mask_pixels, 0.2);
+}
+
+// Eyes narrower than the reference eye are upsampled to min_eye_width_roi:
+// corner to corner the ROI eye is that wide, o_eye still holds the visible
+// iris, and in the resampled pixels the iris is darker than the rest of
+// o_eye (sclera, lid) as in the rendered image.
+TEST(EyeRegion, SmallEyesAreUpsampledToTheMinimumWidth)
+{
+	algo::EyePreprocessor prep;
+	std::string error;
+	algo::EyeRegionConfig config;
+	ASSERT_TRUE(prep.configure(config, error)) << error;
+	auto obs = std::make_unique<algo::EyeObservation>();
+	long label_pixels = 0, label_inside = 0;
+	int iris_darker = 0, eyes = 0;
+	for (const auto &eye : open_eyes(40, 777, 12.0, 20.0)) {
+		ASSERT_TRUE(prep.prepare(eye.image.view(), eye.landmarks_true, eye.side, *obs));
+		const auto &lm = prep.roi_landmarks();
+		const float width = std::hypot(lm[3].x - lm[0].x, lm[3].y - lm[0].y);
+		EXPECT_NEAR(width, config.min_eye_width_roi, 0.01f);
+		EXPECT_GT(obs->roi_scale, 1.0f);
+		double sum[2] = { 0.0, 0.0 };
+		int count[2] = { 0, 0 };
+		for (int y = 0; y < obs->roi_height; ++y)
+			for (int x = 0; x < obs->roi_width; ++x) {
+				const int label = iris_training::label_at(eye, *obs, x, y);
+				const int i = y * obs->roi_width + x;
+				label_pixels += label;
+				label_inside += label && obs->eye_mask[i];
+				if (obs->eye_mask[i]) {
+					sum[label] += prep.pixels()[algo::EyePreprocessor::padded_index(x, y)];
+					++count[label];
+				}
+			}
+		++eyes;
+		iris_darker += count[0] > 0 && count[1] > 0 && sum[1] / count[1] < sum[0] / count[0];
+	}
+	ASSERT_EQ(eyes, 40);
+	EXPECT_GT(double(label_inside) / label_pixels, 0.9);
+	EXPECT_GE(iris_darker, 34);
+	// Eyes between the two widths keep the image's own pixels.
+	config.min_eye_width_roi = 10.0f;
+	ASSERT_TRUE(prep.configure(config, error)) << error;
+	const auto eye = open_eyes(1, 778, 14.0, 14.5)[0];
+	ASSERT_TRUE(prep.prepare(eye.image.view(), eye.landmarks_true, eye.side, *obs));
+	EXPECT_EQ(obs->roi_scale, 1.0f);
+	config.min_eye_width_roi = 60.0f;
+	EXPECT_FALSE(prep.configure(config, error));
+	EXPECT_NE(error.find("min_eye_width_roi"), std::string::npos) << error;
 }
 
 TEST(EyeObserver, PupilCentreAndEdgesOnSyntheticEyes)

@@ -14,9 +14,10 @@
 namespace {
 
 // Measured: see docs/EYE_PIPELINE.md (set a few points below).
-// Measured 34.1% and 70.5% with models/iris.gzforest (12 trees).
-constexpr double kFloorWithin005 = 27.0;
-constexpr double kFloorWithin010 = 60.0;
+// Measured 31.8% and 77.3% with models/iris.gzforest (layout 2: small eyes
+// upsampled; 12 trees, 5000 training eyes); one image is 2.3 points.
+constexpr double kFloorWithin005 = 29.0;
+constexpr double kFloorWithin010 = 72.0;
 
 bool parse_line(const std::string &out, const std::string &prefix, double shares[3])
 {

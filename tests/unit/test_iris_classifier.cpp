@@ -70,10 +70,26 @@ TEST(IrisFeatureParams, RoundTripAndErrors)
 	bad["num_features"] = "12x";
 	EXPECT_FALSE(algo::iris_params_from_strings(bad, back, error));
 	EXPECT_NE(error.find("num_features"), std::string::npos) << error;
+	EXPECT_EQ(back.roi_min_eye_width, params.roi_min_eye_width);
+	EXPECT_EQ(back.roi_max_eye_width, params.roi_max_eye_width);
 	auto version = strings;
-	version["layout_version"] = "2";
+	version["layout_version"] = "3";
 	EXPECT_FALSE(algo::iris_params_from_strings(version, back, error));
-	EXPECT_NE(error.find("layout version 2"), std::string::npos) << error;
+	EXPECT_NE(error.find("layout version 3"), std::string::npos) << error;
+	// A model of layout 1 (no upsampling of small eyes, no ROI keys) is
+	// refused by its version, not by a missing key.
+	auto old = strings;
+	old["layout_version"] = "1";
+	old.erase("roi_min_eye_width");
+	old.erase("roi_max_eye_width");
+	EXPECT_FALSE(algo::iris_params_from_strings(old, back, error));
+	EXPECT_NE(error.find("layout version 1"), std::string::npos) << error;
+	EXPECT_NE(error.find("retrain"), std::string::npos) << error;
+	auto crossed = strings;
+	crossed["roi_min_eye_width"] = "50";
+	crossed["roi_max_eye_width"] = "40";
+	EXPECT_FALSE(algo::iris_params_from_strings(crossed, back, error));
+	EXPECT_NE(error.find("roi_min_eye_width"), std::string::npos) << error;
 }
 
 // A small forest over 64 features, for the file tests.

@@ -1,4 +1,4 @@
-// gazed-eval pupils DIR [--model FILE] [--plot PNG] [--annotate DIR]
+// gazed-eval pupils DIR [--model FILE] [--plot PNG] [--annotate DIR] [--stages]
 //
 // Pupil localisation on photos with hand-marked pupil centres (NNNN.jpg +
 // NNNN.csv: right pupil, then left pupil, "x, y" per line), as the paper's
@@ -9,7 +9,9 @@
 // Methods: the mean of the six eye landmarks (baseline), the mean-shift
 // centre of the observation stage (ours), then any registered through
 // tools/eval/pupil_methods.h. The plot is the cumulative error curve of
-// every method. The last line is ours:
+// every method. --stages adds per eye (r = right, l = left) where the
+// observation stage stands: ROI scale, o_eye pixels, pixels above tau,
+// o_sil pixels after the opening. The last line is ours:
 //   pupils: N images, e<=0.05 X%, e<=0.10 Y%, e<=0.25 Z%
 #include <algorithm>
 #include <cmath>
@@ -225,6 +227,7 @@ int run_pupils(int argc, char **argv)
 {
 	std::string dir, model_path = default_iris_model_path(GAZED_SOURCE_DIR), plot_path, annotate_dir;
 	std::string landmark_path = GAZED_DLIB_LANDMARK_MODEL;
+	bool stages = false;
 	for (int i = 1; i < argc; ++i) {
 		const std::string arg = argv[i];
 		const bool has_value = i + 1 < argc;
@@ -236,6 +239,8 @@ int run_pupils(int argc, char **argv)
 			annotate_dir = argv[++i];
 		else if (arg == "--landmarks" && has_value)
 			landmark_path = argv[++i];
+		else if (arg == "--stages")
+			stages = true;
 		else if (!arg.empty() && arg[0] != '-' && dir.empty())
 			dir = arg;
 		else {
@@ -340,7 +345,20 @@ int run_pupils(int argc, char **argv)
 			errors[m].push_back(e);
 			std::printf(" %s=%.3f", methods[m].name, e);
 		}
-		std::printf(" eye_width=%.0f\n", distance(context.landmarks[36], context.landmarks[39]));
+		std::printf(" eye_width=%.0f", distance(context.landmarks[36], context.landmarks[39]));
+		for (int eye = 0; stages && eye < 2; ++eye) {
+			const algo::EyeObservation &o = *context.eyes[eye];
+			const auto tau = std::uint32_t(observer_config.silhouette_threshold * 65536.0f);
+			int mask = 0, above = 0, sil = 0;
+			for (int i = 0; i < o.roi_width * o.roi_height; ++i) {
+				mask += o.eye_mask[i];
+				above += o.eye_mask[i] && o.iris_probability_q16[i] > tau;
+				sil += o.silhouette[i];
+			}
+			std::printf(" %c[scale %.2f eye %d >tau %d sil %d]", eye == 0 ? 'r' : 'l', o.roi_scale, mask,
+				    above, sil);
+		}
+		std::printf("\n");
 		if (!annotate_dir.empty())
 			annotate(annotate_dir + "/" + truth.name + ".png", context, truth, methods, found, ok);
 	}
