@@ -208,8 +208,12 @@ bool EyeObserver::prepare(const GrayImageView &image,
 }
 
 // noipa: g++ 12 at -O2/-O3 lost this function's stores when observe() called
-// it (its pure-const analysis; -fno-ipa-pure-const also cures it). Found by
-// bisecting flags; test_eye_observation compares observe() with the steps.
+// it (its pure-const analysis; -fno-ipa-pure-const also cures it, and so does
+// -fno-strict-aliasing, or -fsanitize=undefined; -Wstrict-aliasing=1 says
+// nothing). Found by bisecting flags; test_eye_observation compares observe()
+// with the steps, and passes under -O1 -fsanitize=address,undefined without
+// any report. Root cause still unknown (a type-based alias assumption
+// somewhere in this file or a compiler bug).
 __attribute__((noipa)) void EyeObserver::classify(EyeObservation &out) const
 {
 	const std::uint8_t *pixels = preprocessor_.pixels();
