@@ -9,7 +9,10 @@
 //     the two-eye k-means prior (algo/binocular_prior.h, >= 0.2 rad from
 //     every centre), the eye whose previous state makes the pair an inlier
 //     again is held (the other estimate stands); if neither does, both are
-//     held. Held eyes are flagged outlier and held.
+//     held. Held eyes are flagged outlier and held. An outlier eye with no
+//     previous state (the first frame, a single image) keeps this frame's
+//     estimate, flagged outlier but not held, and starts the next frame
+//     afresh.
 // Until the iris radius is calibrated (IrisCalibrator, the first 20 frames
 // that give a measurement of an open, non-outlier eye) the population radius
 // is used, so a single image already gives a gaze, flagged uncalibrated.

@@ -291,7 +291,8 @@ PointerRay pointer_ray(const FrameResult &result, PointerSource source)
 		if (!right.observed || !gaze.valid)
 			return ray;
 		ray.valid = true;
-		ray.fixation_ok = !gaze.held && !right.closed && !left.closed;
+		ray.fixation_ok = !gaze.held && !right.closed && !left.closed && !right.outlier &&
+				  !left.outlier;
 		ray.origin_mm = gaze.origin_mm;
 		ray.dir = unit(gaze.dir);
 		ray.frame = head.rotation;

@@ -160,6 +160,30 @@ TEST(GazeFailure, TwoEyeOutlierHoldsTheWrongEye)
 	EXPECT_NEAR(r.eyes[kEyeLeft].phi, pl - 0.4, 0.05);
 }
 
+TEST(GazeFailure, FirstFrameOutlierStandsFlagged)
+{
+	// Nothing to hold on a first frame (or a single image): the estimate is
+	// reported, flagged outlier, not held; the next frame starts afresh.
+	Harness h(true);
+	double pr, tr, pl, tl;
+	fixate(h.scene, Point3d{ 80.0, 40.0, 0.0 }, pr, tr, pl, tl);
+	FrameResult r = h.run(pr, tr, pl - 0.4, tl);
+	EXPECT_EQ(h.stage->outliers(), 1u);
+	ASSERT_TRUE(r.eyes[kEyeLeft].outlier || r.eyes[kEyeRight].outlier);
+	for (int eye = 0; eye < 2; ++eye) {
+		EXPECT_TRUE(r.eyes[eye].valid) << eye;
+		EXPECT_FALSE(r.eyes[eye].held) << eye;
+	}
+	EXPECT_TRUE(r.gaze.valid);
+	EXPECT_FALSE(r.gaze.held);
+	EXPECT_NEAR(r.eyes[kEyeLeft].phi, pl - 0.4, 0.05);
+	// A consistent frame after it is measured, not held, not an outlier.
+	r = h.run(pr, tr, pl, tl);
+	EXPECT_FALSE(r.eyes[kEyeLeft].outlier);
+	EXPECT_FALSE(r.eyes[kEyeLeft].held);
+	EXPECT_NEAR(r.eyes[kEyeLeft].phi, pl, 0.05);
+}
+
 TEST(GazeFailure, CalibrationCompletesAndIsFlagged)
 {
 	Harness h(true);

@@ -1,8 +1,8 @@
 // The gaze stage's refined pupil centres as methods of `gazed-eval pupils`
 // (tools/eval/pupil_methods.h): the MAP gaze with the centre term only, the
-// edge term only, both, and both with failure handling (closed eyes and
-// two-eye outliers give no centre: on single images there is no previous
-// state to hold, so a failure counts as a miss). Each image is independent:
+// edge term only, both, and both with failure handling (an eye called
+// closed gives no centre, a miss; a two-eye outlier has no previous state to
+// hold on a single image, so its estimate stands, flagged). Each image is independent:
 // head pose from its landmarks with the mean identity and the image width as
 // focal length, population iris radius, no temporal prior.
 #include <cstdio>
