@@ -9,7 +9,13 @@
 //           sim's pull attribute reach gazed debounced: counted and logged
 //   held    a line this program holds (consumer "lab-holder"), a missing
 //           chip and a bad offset make gazed exit 6 with errors naming them
-// Usage: gazed-gpio-sim-check MODE GAZED REPLAY
+//   gesture gazed with the caller's CONFIG (its pulse_line "gpiod:gazed_pulse",
+//           e.g. pulse_field = "gesture.blink"): exactly one pulse of WIDTH_MS
+//           on line 0, measured; the edges (CLOCK_MONOTONIC ns) go to
+//           OUT_DIR/edges.txt, gazed's results and log to OUT_DIR, for the
+//           caller to line them up with the frames (gazed_blink_check.sh)
+// Usage: gazed-gpio-sim-check pulse|button|held GAZED REPLAY
+//        gazed-gpio-sim-check gesture GAZED CONFIG OUT_DIR WIDTH_MS
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -234,6 +240,136 @@ const std::string kQuick = "[tracker]\ndetector_upsample = 0\n[eyes]\nenabled = 
 constexpr double kPulseWidthMs = 100.0;
 constexpr double kToleranceMs = 15.0;
 
+// t: first sample that shows the new value; gap: since the sample before,
+// the uncertainty of the edge's time.
+struct Edge {
+	std::int64_t t;
+	char v;
+	std::int64_t gap;
+};
+
+struct Sampling {
+	std::vector<Edge> edges;
+	std::int64_t max_gap = 0;
+	std::uint64_t samples = 0;
+	bool level_seen_high = false;
+	int code = -1; // gazed's exit code; -1 not finished within the timeout, -2 a signal
+};
+
+char sample(int fd)
+{
+	char c = '?';
+	return pread(fd, &c, 1, 0) == 1 ? c : '?';
+}
+
+// Samples the sysfs value of a line (and, when level_fd >= 0, whether a
+// second one was ever high) until gazed exits. The sampler runs real-time,
+// below gazed's pulse thread (SCHED_FIFO 10) and above everything else, so
+// that gazed's model load and frame work do not leave gaps in the samples.
+// (Sleeping 0.2 ms between samples instead left gaps of 50 ms at the edges
+// under TCG, against 0.1..8 ms for this loop, and gazed was not faster for it:
+// 186 s against 166 s for the blink sequence, one run each.)
+Sampling sample_until_exit(Gazed &run, int value_fd, int level_fd, double timeout_s)
+{
+	Sampling s;
+	s.edges.reserve(1024);
+	sched_param param{};
+	param.sched_priority = 5;
+	if (sched_setscheduler(0, SCHED_FIFO, &param) != 0)
+		note(std::string("sampler stays SCHED_OTHER: ") + std::strerror(errno));
+	char last = '0';
+	std::int64_t previous = now_ns();
+	int status = 0;
+	const std::int64_t until = now_ns() + std::int64_t(timeout_s * 1e9);
+	for (;;) {
+		const std::int64_t edge_previous = previous;
+		const char v = sample(value_fd);
+		const std::int64_t t = now_ns();
+		++s.samples;
+		s.max_gap = std::max(s.max_gap, t - previous);
+		previous = t;
+		if (v != last && (v == '0' || v == '1')) {
+			s.edges.push_back({ t, v, t - edge_previous });
+			last = v;
+		}
+		if ((s.samples & 255) == 0) {
+			if (level_fd >= 0 && !s.level_seen_high && sample(level_fd) == '1')
+				s.level_seen_high = true;
+			const pid_t r = waitpid(run.pid, &status, WNOHANG);
+			if (r == run.pid) {
+				run.pid = -1;
+				s.code = WIFEXITED(status) ? WEXITSTATUS(status) : -2;
+				break;
+			}
+			if (t > until) {
+				fail("gazed did not finish within " + std::to_string(int(timeout_s)) + " s");
+				break;
+			}
+		}
+	}
+	param.sched_priority = 0;
+	sched_setscheduler(0, SCHED_OTHER, &param);
+	note("sampled line 0 " + std::to_string(s.samples) + " times, longest gap " +
+	     std::to_string(double(s.max_gap) * 1e-6) + " ms; " + std::to_string(s.edges.size()) + " edges");
+	return s;
+}
+
+struct Pulses {
+	int count = 0;
+	double mean_ms = 0.0;
+	double worst_gap_ms = 0.0; // the largest sampling uncertainty of an edge
+	std::string widths;        // "100.1, 99.8" ms
+};
+
+// The pulses among the edges, each width checked against target_ms within
+// kToleranceMs plus twice the sampling uncertainty; gazed's own count and
+// mean (its summary line "N pulses (width ... mean M") must agree with them.
+Pulses measure_pulses(const std::vector<Edge> &edges, double target_ms, const std::string &log)
+{
+	Pulses p;
+	double worst = 0.0, sum = 0.0;
+	for (std::size_t i = 0; i + 1 < edges.size(); i += 2) {
+		if (edges[i].v != '1' || edges[i + 1].v != '0') {
+			fail("edges out of order at " + std::to_string(i));
+			break;
+		}
+		const double width = double(edges[i + 1].t - edges[i].t) * 1e-6;
+		p.widths += (p.widths.empty() ? "" : ", ") + std::to_string(width);
+		worst = std::max(worst, std::abs(width - target_ms));
+		p.worst_gap_ms = std::max({ p.worst_gap_ms, double(edges[i].gap) * 1e-6,
+					    double(edges[i + 1].gap) * 1e-6 });
+		sum += width;
+		++p.count;
+	}
+	p.mean_ms = p.count ? sum / p.count : 0.0;
+	if (edges.size() % 2 != 0)
+		fail("line 0 left active at the end");
+	if (p.count > 0 && worst > kToleranceMs + p.worst_gap_ms * 2.0)
+		// Under emulation on a loaded host the guest loses whole time
+		// slices: what the sampler cannot see, it cannot hold against gazed.
+		fail("pulse widths " + p.widths + " ms: more than " + std::to_string(kToleranceMs) +
+		     " ms (+ twice the sampling uncertainty " + std::to_string(p.worst_gap_ms) +
+		     " ms) off the configured " + std::to_string(target_ms));
+	const std::string self = log_line_with(log, " pulses (width");
+	if (self.find(std::to_string(p.count) + " pulses") == std::string::npos)
+		fail("gazed's own count differs: '" + self + "' vs " + std::to_string(p.count) + " seen");
+	const std::size_t mean_at = self.find("mean ");
+	if (p.count > 0 && mean_at != std::string::npos) {
+		const double own = std::atof(self.c_str() + mean_at + 5);
+		if (std::abs(own - p.mean_ms) > 2.0 + p.worst_gap_ms * 2.0)
+			fail("gazed measured " + std::to_string(own) + " ms, the line showed " +
+			     std::to_string(p.mean_ms) + " ms");
+	}
+	return p;
+}
+
+std::string own_summary(const std::string &log)
+{
+	const std::string self = log_line_with(log, " pulses (width");
+	const std::size_t at = self.find("gpio: ");
+	return at == std::string::npos ? self : self.substr(at + 6);
+}
+
 int check_pulse(const std::string &gazed, const std::string &replay)
 {
 	SimChip sim;
@@ -252,10 +388,6 @@ int check_pulse(const std::string &gazed, const std::string &replay)
 		fail("cannot open " + sim.value_path(0) + ": " + std::strerror(errno));
 		return 1;
 	}
-	auto sample = [](int fd) {
-		char c = '?';
-		return pread(fd, &c, 1, 0) == 1 ? c : '?';
-	};
 	if (sample(value_fd) != '0')
 		fail("line 0 is not 0 before gazed runs");
 	Gazed run;
@@ -263,98 +395,17 @@ int check_pulse(const std::string &gazed, const std::string &replay)
 				"--log-level", "debug" },
 		       dir + "/log"))
 		return 1;
-	// Sample until gazed exits.
-	// The sampler runs real-time, below gazed's pulse thread (SCHED_FIFO
-	// 10) and above everything else, so that gazed's model load and frame
-	// work do not leave gaps in the samples.
-	sched_param param{};
-	param.sched_priority = 5;
-	if (sched_setscheduler(0, SCHED_FIFO, &param) != 0)
-		note(std::string("sampler stays SCHED_OTHER: ") + std::strerror(errno));
-	// t: first sample that shows the new value; gap: since the sample before,
-	// the uncertainty of the edge's time.
-	struct Edge { std::int64_t t; char v; std::int64_t gap; };
-	std::vector<Edge> edges;
-	edges.reserve(1024);
-	char last = '0';
-	std::int64_t max_gap = 0, previous = now_ns();
-	std::uint64_t samples = 0;
-	bool level_seen_high = false;
-	int status = 0, code = -1;
-	const std::int64_t until = now_ns() + std::int64_t(200e9);
-	for (;;) {
-		const std::int64_t edge_previous = previous;
-		const char v = sample(value_fd);
-		const std::int64_t t = now_ns();
-		++samples;
-		max_gap = std::max(max_gap, t - previous);
-		previous = t;
-		if (v != last && (v == '0' || v == '1')) {
-			edges.push_back({ t, v, t - edge_previous });
-			last = v;
-		}
-		if ((samples & 255) == 0) {
-			if (!level_seen_high && sample(level_fd) == '1')
-				level_seen_high = true;
-			const pid_t r = waitpid(run.pid, &status, WNOHANG);
-			if (r == run.pid) {
-				run.pid = -1;
-				code = WIFEXITED(status) ? WEXITSTATUS(status) : -2;
-				break;
-			}
-			if (t > until) {
-				fail("gazed did not finish within 200 s");
-				break;
-			}
-		}
-	}
+	const Sampling s = sample_until_exit(run, value_fd, level_fd, 200);
 	const std::string log = read_all(dir + "/log");
-	if (code != 0) {
-		fail("gazed exited " + std::to_string(code));
+	if (s.code != 0) {
+		fail("gazed exited " + std::to_string(s.code));
 		run.tail();
 	}
-	note("sampled line 0 " + std::to_string(samples) + " times, longest gap " +
-	     std::to_string(double(max_gap) * 1e-6) + " ms; " + std::to_string(edges.size()) + " edges");
-	int pulses = 0;
-	double worst = 0.0, worst_gap = 0.0;
-	std::string widths;
-	for (std::size_t i = 0; i + 1 < edges.size(); i += 2) {
-		if (edges[i].v != '1' || edges[i + 1].v != '0') {
-			fail("edges out of order at " + std::to_string(i));
-			break;
-		}
-		const double width = double(edges[i + 1].t - edges[i].t) * 1e-6;
-		widths += (widths.empty() ? "" : ", ") + std::to_string(width);
-		worst = std::max(worst, std::abs(width - kPulseWidthMs));
-		worst_gap = std::max({ worst_gap, double(edges[i].gap) * 1e-6, double(edges[i + 1].gap) * 1e-6 });
-		++pulses;
-	}
-	if (edges.size() % 2 != 0)
-		fail("line 0 left active at the end");
-	if (pulses == 0)
+	const Pulses p = measure_pulses(s.edges, kPulseWidthMs, log);
+	if (p.count == 0)
 		fail("no pulse seen on line 0 (face in the replay: " +
 		     log_line_with(log, "summary:") + ")");
-	else if (worst > kToleranceMs + worst_gap * 2.0)
-		// Under emulation on a loaded host the guest loses whole time
-		// slices: what the sampler cannot see, it cannot hold against gazed.
-		fail("pulse widths " + widths + " ms: more than " + std::to_string(kToleranceMs) +
-		     " ms (+ twice the sampling uncertainty " + std::to_string(worst_gap) +
-		     " ms) off the configured " + std::to_string(kPulseWidthMs));
-	const std::string gpio_summary = log_line_with(log, "gpio: pulse ");
-	const std::string self = log_line_with(log, " pulses (width");
-	if (self.find(std::to_string(pulses) + " pulses") == std::string::npos)
-		fail("gazed's own count differs: '" + self + "' vs " + std::to_string(pulses) + " seen");
-	const std::size_t mean_at = self.find("mean ");
-	if (pulses > 0 && mean_at != std::string::npos) {
-		double sampled_mean = 0.0;
-		for (std::size_t i = 0; i + 1 < edges.size(); i += 2)
-			sampled_mean += double(edges[i + 1].t - edges[i].t) * 1e-6 / pulses;
-		const double own = std::atof(self.c_str() + mean_at + 5);
-		if (std::abs(own - sampled_mean) > 2.0 + worst_gap * 2.0)
-			fail("gazed measured " + std::to_string(own) + " ms, the line showed " +
-			     std::to_string(sampled_mean) + " ms");
-	}
-	if (!level_seen_high)
+	if (!s.level_seen_high)
 		fail("level line 1 never went high while gazed saw a face");
 	if (sample(level_fd) != '0')
 		fail("level line 1 not back to 0 after gazed exited");
@@ -362,11 +413,59 @@ int check_pulse(const std::string &gazed, const std::string &replay)
 		std::printf("PASS gpio-pulse: %d pulse(s) on %s line 0, widths %s ms measured through sysfs "
 			    "(target %.0f +- %.0f; edges sampled within %.3f ms); gazed's own: %s; level "
 			    "line followed face and was released\n",
-			    pulses, sim.chip.c_str(), widths.c_str(), kPulseWidthMs, kToleranceMs,
-			    worst_gap, self.substr(self.find("gpio: ") + 6).c_str());
+			    p.count, sim.chip.c_str(), p.widths.c_str(), kPulseWidthMs, kToleranceMs,
+			    p.worst_gap_ms, own_summary(log).c_str());
 	close(value_fd);
 	close(level_fd);
 	return g_failures ? 1 : 0;
+}
+
+// gazed with the caller's config on line 0 ("gazed_pulse"): exactly one
+// pulse of width_ms; the edges are kept for the caller.
+int check_gesture(const std::string &gazed, const std::string &config, const std::string &out,
+		  double width_ms)
+{
+	SimChip sim;
+	if (!sim.create())
+		return 1;
+	const int value_fd = open(sim.value_path(0).c_str(), O_RDONLY);
+	if (value_fd < 0) {
+		fail("cannot open " + sim.value_path(0) + ": " + std::strerror(errno));
+		return 1;
+	}
+	if (sample(value_fd) != '0')
+		fail("line 0 is not 0 before gazed runs");
+	Gazed run;
+	const std::int64_t t0 = now_ns();
+	if (!run.start(gazed, { "--config", config, "--results", out + "/results.jsonl", "--log-level", "debug" },
+		       out + "/gazed.log"))
+		return 1;
+	// A whole sequence with the eye stage takes minutes under emulation.
+	const Sampling s = sample_until_exit(run, value_fd, -1, 540);
+	const double seconds = double(now_ns() - t0) * 1e-9;
+	const std::string log = read_all(out + "/gazed.log");
+	if (s.code != 0) {
+		fail("gazed exited " + std::to_string(s.code));
+		run.tail();
+	}
+	std::FILE *edges = std::fopen((out + "/edges.txt").c_str(), "w");
+	for (const Edge &e : s.edges)
+		if (edges)
+			std::fprintf(edges, "%lld %c %lld\n", (long long)e.t, e.v, (long long)e.gap);
+	if (!edges || std::fclose(edges) != 0)
+		fail("cannot write " + out + "/edges.txt");
+	const Pulses p = measure_pulses(s.edges, width_ms, log);
+	if (p.count != 1)
+		fail(std::to_string(p.count) + " pulses on line 0, expected exactly 1 (" +
+		     log_line_with(log, " gestures (blink ") + ")");
+	close(value_fd);
+	if (g_failures)
+		return 1;
+	std::printf("PASS gpio-gesture: 1 pulse on %s line 0 in %.1f s of gazed, width %s ms measured "
+		    "through sysfs (target %.0f +- %.0f; edges sampled within %.3f ms); gazed's own: %s\n",
+		    sim.chip.c_str(), seconds, p.widths.c_str(), width_ms, kToleranceMs, p.worst_gap_ms,
+		    own_summary(log).c_str());
+	return 0;
 }
 
 int check_button(const std::string &gazed, const std::string &replay)
@@ -524,13 +623,16 @@ int check_held(const std::string &gazed, const std::string &replay)
 
 int main(int argc, char **argv)
 {
-	if (argc != 4) {
-		std::fprintf(stderr, "usage: %s pulse|button|held GAZED REPLAY\n", argv[0]);
+	const std::string mode = argc > 1 ? argv[1] : "";
+	if (mode == "gesture" ? argc != 6 : argc != 4) {
+		std::fprintf(stderr, "usage: %s pulse|button|held GAZED REPLAY\n"
+			     "       %s gesture GAZED CONFIG OUT_DIR WIDTH_MS\n", argv[0], argv[0]);
 		return 2;
 	}
 	g_mode = argv[1];
-	const std::string mode = argv[1];
 	signal(SIGPIPE, SIG_IGN);
+	if (mode == "gesture")
+		return check_gesture(argv[2], argv[3], argv[4], std::atof(argv[5]));
 	if (mode == "pulse")
 		return check_pulse(argv[2], argv[3]);
 	if (mode == "button")

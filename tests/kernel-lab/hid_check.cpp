@@ -6,7 +6,8 @@
 //   gazed-hid-check uhid            uhid backend -> HID core -> hidraw; and the hidapi
 //                                   backend against a bridge emulated with uhid
 //   gazed-hid-check read KIND FILE  log every report of the joystick/pointer hidraw
-//                                   node to FILE until SIGTERM (for gazed end to end)
+//                                   node to FILE until SIGTERM (for gazed end to end),
+//                                   one "SECONDS HEX" line each, CLOCK_MONOTONIC
 // Each check prints "ok: ..." lines, "FAIL ..." on a failure and "PASS ..." at
 // the end; exit 0 only when everything held.
 #include <algorithm>
@@ -541,7 +542,9 @@ void on_term(int) { g_stop = 1; }
 
 // Reads every report of the hidraw node with this descriptor into out, one
 // line "SECONDS HEX" each, until SIGTERM; follows the node when it goes away
-// and comes back (the gadget unbound and bound again).
+// and comes back (the gadget unbound and bound again). SECONDS is when the
+// read returned, CLOCK_MONOTONIC (steady_clock), the clock of gazed's logged
+// arrival_ns / processed_ns / written_ns, so a report lines up with a frame.
 int read_reports(const std::string &kind_name, const std::string &out_path)
 {
 	HidReportKind kind;
@@ -553,7 +556,6 @@ int read_reports(const std::string &kind_name, const std::string &out_path)
 	std::FILE *out = std::fopen(out_path.c_str(), "w");
 	if (!out)
 		return 1;
-	const double t0 = now_s();
 	int reports = 0, opens = 0;
 	while (!g_stop) {
 		const std::string node = wait_hidraw(hid_report_descriptor(kind), 0.2);
@@ -565,7 +567,7 @@ int read_reports(const std::string &kind_name, const std::string &out_path)
 			continue;
 		}
 		++opens;
-		std::fprintf(out, "%.3f open %s\n", now_s() - t0, node.c_str());
+		std::fprintf(out, "%.6f open %s\n", now_s(), node.c_str());
 		std::fflush(out);
 		while (!g_stop) {
 			std::uint8_t buffer[64];
@@ -574,12 +576,12 @@ int read_reports(const std::string &kind_name, const std::string &out_path)
 				break;
 			if (got == 0)
 				continue;
-			std::fprintf(out, "%.3f %s\n", now_s() - t0, hex(Bytes(buffer, buffer + got)).c_str());
+			std::fprintf(out, "%.6f %s\n", now_s(), hex(Bytes(buffer, buffer + got)).c_str());
 			std::fflush(out);
 			++reports;
 		}
 		hid_close(host);
-		std::fprintf(out, "%.3f closed %s\n", now_s() - t0, node.c_str());
+		std::fprintf(out, "%.6f closed %s\n", now_s(), node.c_str());
 		std::fflush(out);
 	}
 	std::fclose(out);
