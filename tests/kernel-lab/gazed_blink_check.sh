@@ -96,6 +96,11 @@ grep -q open "$out/joystick.txt" 2>/dev/null || fail "the reader found no host-s
 	[ "$gesture" = wink_right ] && echo "wink = true"
 	echo "[hid]"
 	echo "joystick = \"hidg:hid.joystick\""
+	# Rx, Ry = 100 x head yaw, pitch (deg): each report names its frame.
+	echo "joystick_rx = \"head.yaw\""
+	echo "joystick_rx_range = [-327.67, 327.67]"
+	echo "joystick_ry = \"head.pitch\""
+	echo "joystick_ry_range = [-327.67, 327.67]"
 	echo "joystick_button_1 = \"\""
 	echo "joystick_button_$button = \"gesture.$gesture\""
 	echo "[gpio]"
@@ -198,8 +203,10 @@ say(f"gpio: the pulse rose {(r - processed) / 1e6:.3f} ms after frame {n}'s proc
     f"{(r - written) / 1e6:.3f} ms after its sinks were written (sampled within {gap / 1e6:.3f} ms)")
 
 # HID: every report read on the host side; exactly one press of the button
-# and its release, no other button ever; the pressed report read after frame
-# n's processing and before the next frame could have been processed.
+# and its release, no other button ever. Which frame a report is: its Rx, Ry
+# are 100 x that frame's head yaw and pitch (2 decimals in the results). The
+# first pressed report must be frame n's (not a later pressed frame's, as
+# when n's was dropped), read after frame n's processing.
 reads = []
 for line in open(out + "/joystick.txt"):
     t, rest = line.split(" ", 1)
@@ -208,16 +215,17 @@ for line in open(out + "/joystick.txt"):
     b = bytes.fromhex(rest.replace(" ", "").strip())
     if len(b) != 10 or b[0] != 1:
         bad(f"joystick report {b.hex(' ')}: not a 10-byte report 1")
-    reads.append((float(t), b[9]))
+    reads.append((float(t), int.from_bytes(b[5:7], "little", signed=True),
+                  int.from_bytes(b[7:9], "little", signed=True), b[9]))
 summary = re.search(r"hid joystick hidg:hid.joystick: (\d+) sent, (\d+) dropped", log)
 if not summary:
     bad("no hid summary line in gazed's log")
 sent, dropped = map(int, summary.groups())
 mask = 1 << (button - 1)
-others = sorted({hex(v) for _, v in reads if v & ~mask})
+others = sorted({hex(v) for *_, v in reads if v & ~mask})
 if others:
     bad(f"buttons other than {button} pressed in reports: {others}")
-flags = [bool(v & mask) for _, v in reads]
+flags = [bool(v & mask) for *_, v in reads]
 presses = sum(1 for i, p in enumerate(flags) if p and (i == 0 or not flags[i - 1]))
 releases = sum(1 for i, p in enumerate(flags) if not p and i > 0 and flags[i - 1])
 if presses != 1 or releases != 1:
@@ -225,17 +233,25 @@ if presses != 1 or releases != 1:
         f"released {releases} times, expected once each")
 first = flags.index(True)
 held = sum(flags)
-h = reads[first][0] * 1e9
-if dropped == 0 and (len(reads) != sent or held != len(pressed)):
-    bad(f"none dropped, but {len(reads)} of {sent} reports read, button held in {held} of the "
-        f"{len(pressed)} pressed frames")
-if not (processed <= h <= written + 0.5 * frame_ms * 1e6):
-    bad(f"the press was read {(h - processed) / 1e6:.3f} ms after frame {n}'s processing, "
-        f"{(h - written) / 1e6:.3f} ms after its sinks were written (half a frame: {frame_ms / 2:.1f} ms)")
+if held > len(pressed) or (dropped == 0 and (len(reads) != sent or held != len(pressed))):
+    bad(f"{len(reads)} of {sent} reports read ({dropped} dropped), button held in {held}, "
+        f"gesture.{gesture} 1 on {len(pressed)} frames")
+by_frame = {r["frame"]: r for r in results}
+def is_frame(report, frame):
+    h = by_frame[frame].get("head")
+    return bool(h) and abs(report[1] - round(h["yaw_deg"] * 100)) <= 2 and abs(report[2] - round(h["pitch_deg"] * 100)) <= 2
+which = [m for m in pressed if is_frame(reads[first], m)]
+if which != [n]:
+    bad(f"the first pressed report (Rx {reads[first][1]}, Ry {reads[first][2]}) matches frames {which} of the "
+        f"pressed frames {pressed[0]}..{pressed[-1]}, expected only frame {n} "
+        f"(its head: {by_frame[n].get('head', {}).get('yaw_deg')}, {by_frame[n].get('head', {}).get('pitch_deg')})")
+t_press = reads[first][0] * 1e9
+if t_press < processed:
+    bad(f"the press was read {(processed - t_press) / 1e6:.3f} ms before frame {n} was processed")
 say(f"hid: {len(reads)} joystick reports read of {sent} sent ({dropped} dropped); button {button} "
-    f"pressed once, in {held} consecutive reports, then released; the press read "
-    f"{(h - processed) / 1e6:.3f} ms after frame {n}'s processing, {(h - written) / 1e6:.3f} ms after "
-    f"its sinks were written (frames take {frame_ms:.1f} ms here)")
+    f"pressed once, in {held} consecutive reports, then released; the first pressed report is frame {n}'s "
+    f"(Rx, Ry = its head yaw, pitch x 100), read {(t_press - processed) / 1e6:.3f} ms after its processing, "
+    f"{(t_press - written) / 1e6:.3f} ms after its sinks were written (frames take {frame_ms:.1f} ms here)")
 PY
 check_rc=$?
 [ $check_rc -eq 0 ] || fail "$(tail -n 1 "$out/check.txt")"

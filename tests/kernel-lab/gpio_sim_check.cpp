@@ -323,8 +323,11 @@ struct Pulses {
 
 // The pulses among the edges, each width checked against target_ms within
 // kToleranceMs plus twice the sampling uncertainty; gazed's own count and
-// mean (its summary line "N pulses (width ... mean M") must agree with them.
-Pulses measure_pulses(const std::vector<Edge> &edges, double target_ms, const std::string &log)
+// mean (its summary line "N pulses (width ... mean M") must agree with them,
+// the mean within own_ms plus twice the sampling uncertainty (gazed times
+// the midpoints of its set() calls; the line changes somewhere inside them).
+Pulses measure_pulses(const std::vector<Edge> &edges, double target_ms, const std::string &log,
+		      double own_ms)
 {
 	Pulses p;
 	double worst = 0.0, sum = 0.0;
@@ -356,7 +359,7 @@ Pulses measure_pulses(const std::vector<Edge> &edges, double target_ms, const st
 	const std::size_t mean_at = self.find("mean ");
 	if (p.count > 0 && mean_at != std::string::npos) {
 		const double own = std::atof(self.c_str() + mean_at + 5);
-		if (std::abs(own - p.mean_ms) > 2.0 + p.worst_gap_ms * 2.0)
+		if (std::abs(own - p.mean_ms) > own_ms + p.worst_gap_ms * 2.0)
 			fail("gazed measured " + std::to_string(own) + " ms, the line showed " +
 			     std::to_string(p.mean_ms) + " ms");
 	}
@@ -401,7 +404,7 @@ int check_pulse(const std::string &gazed, const std::string &replay)
 		fail("gazed exited " + std::to_string(s.code));
 		run.tail();
 	}
-	const Pulses p = measure_pulses(s.edges, kPulseWidthMs, log);
+	const Pulses p = measure_pulses(s.edges, kPulseWidthMs, log, 2.0);
 	if (p.count == 0)
 		fail("no pulse seen on line 0 (face in the replay: " +
 		     log_line_with(log, "summary:") + ")");
@@ -454,7 +457,10 @@ int check_gesture(const std::string &gazed, const std::string &config, const std
 			std::fprintf(edges, "%lld %c %lld\n", (long long)e.t, e.v, (long long)e.gap);
 	if (!edges || std::fclose(edges) != 0)
 		fail("cannot write " + out + "/edges.txt");
-	const Pulses p = measure_pulses(s.edges, width_ms, log);
+	// With the eye stage busy on the other CPU the set() calls take longer
+	// under TCG: gazed's mean was seen 3.5 ms off the line's (sampled within
+	// 0.07 ms), against < 2 ms in the pulse mode's 20 frames.
+	const Pulses p = measure_pulses(s.edges, width_ms, log, 6.0);
 	if (p.count != 1)
 		fail(std::to_string(p.count) + " pulses on line 0, expected exactly 1 (" +
 		     log_line_with(log, " gestures (blink ") + ")");
