@@ -20,13 +20,13 @@ if(GAZED_WITH_GPIOD AND GAZED_WITH_HIDG AND GAZED_WITH_UHID AND GAZED_WITH_HIDAP
     RESOURCE_LOCK gazed_kernel_lab
     ENVIRONMENT "GAZED_LAB_TEST_TIMEOUT=600;GAZED_LAB_TIMEOUT=720")
   add_dependencies(gazed-gpio-sim-check gazed-make-sequence)
-  # The eye-close model misses the subject's left eye closing on
-  # gazed-make-sequence sequences (docs/BLINK_SWITCH.md), so the deliberate
-  # blink is not detected: 0 pulses, 0 presses. The wiring itself passes
-  # with a right wink (the eye the model sees closing): run
-  # gazed_blink_check.sh host ... wink_right by hand.
+  # The eye stage does not see both eyes close on gazed-make-sequence
+  # sequences (docs/BLINK_SWITCH.md), so the deliberate blink is not
+  # detected: 0 pulses, 0 presses. The wiring itself passes with a wink of
+  # the eye that is seen closing (wink_right with the shipped model and
+  # sequence maker): gazed_blink_check.sh host BUILD_DIR ... wink_right.
   gazed_known_failing(kernel_lab_blink
-    "the eye stage sees both eyes closed on 0 of the deliberate blink's 18 frames")
+    "the eye stage does not see both eyes close in the deliberate blink (0 of its 18 frames)")
 else()
   message(STATUS "gazed: gpiod, a HID backend or gazed-make-sequence missing: kernel_lab_blink not registered")
 endif()

@@ -17,10 +17,11 @@
 #        2; then results, truth, log, edges and reports are lined up.
 # Usage: gazed_blink_check.sh host BUILD_DIR MAKE_SEQUENCE GAZED GPIO_CHECK HID_CHECK GADGET_SCRIPT [GESTURE]
 #        gazed_blink_check.sh guest GAZED GPIO_CHECK HID_CHECK GADGET_SCRIPT SEQ GESTURE [EYE_CLOSE_MODEL]
-# GESTURE: blink (the test: a 600 ms deliberate blink) or wink_right (a 600
-# ms right wink, [blink] wink = true: the same wiring through the eye that
-# the eye-close model sees closing). GAZED_LAB_EYE_CLOSE_MODEL (host part) runs
-# gazed with that eye-close model instead of the shipped one.
+# GESTURE: blink (the test: a 600 ms deliberate blink), or wink_right /
+# wink_left (a 600 ms wink, [blink] wink = true: the same wiring through one
+# eye, for when the eye-close model sees only that one close).
+# GAZED_LAB_EYE_CLOSE_MODEL (host part) runs gazed with that eye-close model
+# instead of the shipped one.
 set -u
 here=$(cd "$(dirname "$0")" && pwd)
 photo=/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg
@@ -33,7 +34,8 @@ if [ "${1:-}" = host ]; then
 	case $gesture in
 	blink) middle="blink dur=0.6" ;;
 	wink_right) middle="wink right dur=0.6" ;;
-	*) echo "FAIL blink-lab: gesture '$gesture': blink or wink_right"; exit 1 ;;
+	wink_left) middle="wink left dur=0.6" ;;
+	*) echo "FAIL blink-lab: gesture '$gesture': blink, wink_right or wink_left"; exit 1 ;;
 	esac
 	if [ ! -f "$photo" ]; then
 		echo "kernel-lab blink: SKIP: no $photo (python3-matplotlib)"
@@ -93,7 +95,7 @@ grep -q open "$out/joystick.txt" 2>/dev/null || fail "the reader found no host-s
 	echo "[blink]"
 	echo "enabled = true"
 	echo "press_ms = $press_ms"
-	[ "$gesture" = wink_right ] && echo "wink = true"
+	[ "$gesture" = blink ] || echo "wink = true"
 	echo "[hid]"
 	echo "joystick = \"hidg:hid.joystick\""
 	# Rx, Ry = 100 x head yaw, pitch (deg): each report names its frame.
@@ -134,7 +136,7 @@ segments = []
 was = {}
 for line in list(open(truth_path))[1:]:
     t = json.loads(line)
-    for ev in ("blink_deliberate", "blink_ordinary", "wink_right"):
+    for ev in ("blink_deliberate", "blink_ordinary", "wink_right", "wink_left"):
         on = ev in t["events"]
         if on and not was.get(ev):
             segments.append({"event": ev, "first": t["frame"], "last": t["frame"], "t0": t["t_ns"], "t1": t["t_ns"]})
@@ -142,7 +144,7 @@ for line in list(open(truth_path))[1:]:
             seg = [s for s in segments if s["event"] == ev][-1]
             seg["last"], seg["t1"] = t["frame"], t["t_ns"]
         was[ev] = on
-wanted = "blink_deliberate" if gesture == "blink" else "wink_right"
+wanted = "blink_deliberate" if gesture == "blink" else gesture
 target = [s for s in segments if s["event"] == wanted]
 ordinary = [s for s in segments if s["event"] == "blink_ordinary"]
 if len(target) != 1 or len(ordinary) != 2:
