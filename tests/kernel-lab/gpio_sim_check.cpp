@@ -266,16 +266,18 @@ char sample(int fd)
 // second one was ever high) until gazed exits. The sampler runs real-time,
 // below gazed's pulse thread (SCHED_FIFO 10) and above everything else, so
 // that gazed's model load and frame work do not leave gaps in the samples.
-// (Sleeping 0.2 ms between samples instead left gaps of 50 ms at the edges
-// under TCG, against 0.1..8 ms for this loop, and gazed was not faster for it:
-// 186 s against 166 s for the blink sequence, one run each.)
-Sampling sample_until_exit(Gazed &run, int value_fd, int level_fd, double timeout_s)
+// Not realtime (it shares its CPU with everything else) for minutes-long runs
+// beside the USB gadget: with the real-time busy loop there, 30 to 63 of 132
+// HID gadget reports were dropped in 3 runs (the host side fetched them late;
+// 0 dropped, edges within 0.2 ms, in one SCHED_OTHER run); sleeping 0.2 ms
+// between samples instead left gaps of 50 ms at the edges.
+Sampling sample_until_exit(Gazed &run, int value_fd, int level_fd, double timeout_s, bool realtime)
 {
 	Sampling s;
 	s.edges.reserve(1024);
 	sched_param param{};
 	param.sched_priority = 5;
-	if (sched_setscheduler(0, SCHED_FIFO, &param) != 0)
+	if (realtime && sched_setscheduler(0, SCHED_FIFO, &param) != 0)
 		note(std::string("sampler stays SCHED_OTHER: ") + std::strerror(errno));
 	char last = '0';
 	std::int64_t previous = now_ns();
@@ -398,7 +400,7 @@ int check_pulse(const std::string &gazed, const std::string &replay)
 				"--log-level", "debug" },
 		       dir + "/log"))
 		return 1;
-	const Sampling s = sample_until_exit(run, value_fd, level_fd, 200);
+	const Sampling s = sample_until_exit(run, value_fd, level_fd, 200, true);
 	const std::string log = read_all(dir + "/log");
 	if (s.code != 0) {
 		fail("gazed exited " + std::to_string(s.code));
@@ -444,7 +446,7 @@ int check_gesture(const std::string &gazed, const std::string &config, const std
 		       out + "/gazed.log"))
 		return 1;
 	// A whole sequence with the eye stage takes minutes under emulation.
-	const Sampling s = sample_until_exit(run, value_fd, -1, 540);
+	const Sampling s = sample_until_exit(run, value_fd, -1, 540, false);
 	const double seconds = double(now_ns() - t0) * 1e-9;
 	const std::string log = read_all(out + "/gazed.log");
 	if (s.code != 0) {
