@@ -22,6 +22,7 @@
 #include "algo/eye_close_detector.h"
 #include "algo/splitmix.h"
 #include "tools/eyesynth/eye_synth.h"
+#include "tools/run_parallel.h"
 
 namespace gazed::tools {
 
@@ -102,21 +103,6 @@ inline double gaussian(algo::SplitMix64 &rng)
 inline double clipped_gaussian(algo::SplitMix64 &rng, double sigma)
 {
 	return std::clamp(gaussian(rng), -2.5, 2.5) * sigma;
-}
-
-inline void run_parallel(int count, int threads, const std::function<void(int)> &body)
-{
-	std::atomic<int> next{ 0 };
-	const auto work = [&]() {
-		for (int i = next++; i < count; i = next++)
-			body(i);
-	};
-	std::vector<std::thread> pool;
-	for (int t = 1; t < threads; ++t)
-		pool.emplace_back(work);
-	work();
-	for (std::thread &thread : pool)
-		thread.join();
 }
 
 // Separable Gaussian blur of a 24x24 patch, edges repeated.
@@ -316,7 +302,7 @@ inline bool make_eye_close_patches(const EyeCloseSynthConfig &config, EyeClosePa
 	std::atomic<bool> failed{ false };
 	std::string first_error;
 	std::mutex error_mutex;
-	detail::run_parallel(base, config.threads, [&](int i) {
+	run_parallel(base, config.threads, [&](int i) {
 		eyesynth::EyeSample sample;
 		std::string render_error;
 		if (!eyesynth::render_eye(specs[i], sample, render_error)) {

@@ -16,6 +16,7 @@
 
 #include "algo/random_forest.h"
 #include "algo/splitmix.h"
+#include "tools/run_parallel.h"
 
 namespace {
 
@@ -188,17 +189,7 @@ int main(int argc, char **argv)
 	// Trees from an atomic counter on J threads; the model does not depend on J.
 	const int threads = options.threads;
 	const auto parallel_for = [threads](int count, const std::function<void(int)> &body) {
-		std::atomic<int> next{ 0 };
-		const auto work = [&]() {
-			for (int i = next++; i < count; i = next++)
-				body(i);
-		};
-		std::vector<std::thread> pool;
-		for (int t = 1; t < threads; ++t)
-			pool.emplace_back(work);
-		work();
-		for (std::thread &thread : pool)
-			thread.join();
+		gazed::tools::run_parallel(count, threads, body);
 	};
 
 	std::printf("synthetic task: %d train / %d held-out samples x %d features\n",

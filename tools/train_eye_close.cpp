@@ -213,7 +213,7 @@ int main(int argc, char **argv)
 	config.seed = options.seed;
 	const int threads = options.threads;
 	const auto parallel_for = [threads](int count, const std::function<void(int)> &body) {
-		tools::detail::run_parallel(count, threads, body);
+		tools::run_parallel(count, threads, body);
 	};
 	algo::ForestModel model;
 	const auto train_start = std::chrono::steady_clock::now();

@@ -37,6 +37,7 @@
 #include "tools/eye_observer_bench.h"
 #include "tools/iris_model_file.h"
 #include "tools/iris_training.h"
+#include "tools/run_parallel.h"
 
 using namespace gazed;
 
@@ -252,17 +253,7 @@ int main(int argc, char **argv)
 		config.seed = o.seed;
 		const int threads = o.threads;
 		const auto parallel_for = [threads](int count, const std::function<void(int)> &body) {
-			std::atomic<int> next{ 0 };
-			const auto work = [&]() {
-				for (int i = next++; i < count; i = next++)
-					body(i);
-			};
-			std::vector<std::thread> pool;
-			for (int t = 1; t < threads; ++t)
-				pool.emplace_back(work);
-			work();
-			for (std::thread &thread : pool)
-				thread.join();
+			tools::run_parallel(count, threads, body);
 		};
 		std::mutex progress_mutex;
 		const auto train_start = std::chrono::steady_clock::now();
