@@ -131,6 +131,7 @@ int main(int argc, char **argv)
 		double detect = 0, landmarks = 0, head = 0, eyes = 0, format = 0, total = 0;
 	} sums;
 	std::uint64_t processed = 0, tracked = 0, tracked_allocations = 0, all_allocations = 0;
+	std::uint64_t eye_frames = 0;	// frames the eye stage worked on (a face and a head pose)
 	std::vector<std::pair<std::size_t, algo::RectI>> boxes;
 	algo::FrameResult result;
 	char line[daemon::kResultLineCapacity];
@@ -155,6 +156,8 @@ int main(int argc, char **argv)
 			sums.head += double(st.ns[int(algo::Stage::HeadPose)]);
 			if (processor.eye_stage())
 				sums.eyes += double(processor.eye_stage()->last_ns());
+			if (result.face && result.head.valid)
+				++eye_frames;
 			sums.format += double(t2 - t1);
 			sums.total += double(t2 - t0);
 			++processed;
@@ -208,8 +211,10 @@ int main(int argc, char **argv)
 	std::printf("stage head pose: %.3f ms/frame\n", sums.head / n * 1e-6);
 	if (processor.eye_stage())
 		std::printf("stage eyes: %.3f ms/frame (both eyes: eye-close, observation, gaze, "
-			    "failure handling)\n",
-			    sums.eyes / n * 1e-6);
+			    "failure handling); %.3f ms per frame with a face (%llu frames)\n",
+			    sums.eyes / n * 1e-6,
+			    eye_frames ? sums.eyes / double(eye_frames) * 1e-6 : 0.0,
+			    (unsigned long long)eye_frames);
 	else
 		std::printf("stage eyes: off (%s)\n", eyes_off.c_str());
 	std::printf("stage result json: %.3f ms/frame\n", sums.format / n * 1e-6);
