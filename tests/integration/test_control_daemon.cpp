@@ -22,6 +22,7 @@
 #include <nlohmann/json.hpp>
 
 #include "hal/replay/recording.h"
+#include "tests/support/control_client.h"
 #include "tests/support/run_command.h"
 
 extern char **environ;
@@ -42,28 +43,7 @@ void write_text(const std::string &path, const std::string &text)
 
 std::string raw_exchange(const std::string &path, const std::string &bytes)
 {
-	sockaddr_un address = {};
-	address.sun_family = AF_UNIX;
-	std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", path.c_str());
-	const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-	if (::connect(fd, reinterpret_cast<sockaddr *>(&address), sizeof(address)) != 0) {
-		::close(fd);
-		return "<no connection>";
-	}
-	::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
-	std::string reply;
-	char buffer[4096];
-	for (;;) {
-		pollfd in = { fd, POLLIN, 0 };
-		if (::poll(&in, 1, 5000) <= 0)
-			break;
-		const ssize_t got = ::recv(fd, buffer, sizeof(buffer), 0);
-		if (got <= 0)
-			break;
-		reply.append(buffer, std::size_t(got));
-	}
-	::close(fd);
-	return reply;
+	return gazed::test::control_exchange(path, bytes);
 }
 
 class ControlDaemon : public ::testing::Test {

@@ -25,6 +25,7 @@
 #include "daemon/gpio_output.h"
 #include "daemon/hid_output.h"
 #include "tests/support/alloc_counter.h"
+#include "tests/support/control_client.h"
 #include "tests/support/run_command.h"
 
 using namespace gazed::daemon;
@@ -33,38 +34,13 @@ namespace {
 
 int connect_to(const std::string &path)
 {
-	sockaddr_un address = {};
-	address.sun_family = AF_UNIX;
-	std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", path.c_str());
-	const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-	if (::connect(fd, reinterpret_cast<sockaddr *>(&address), sizeof(address)) != 0) {
-		::close(fd);
-		return -1;
-	}
-	return fd;
+	return gazed::test::connect_control_socket(path);
 }
 
 // Sends bytes as they are; returns the reply up to the connection's end.
 std::string talk(const std::string &path, const std::string &bytes, int timeout_ms = 5000)
 {
-	const int fd = connect_to(path);
-	if (fd < 0)
-		return "<no connection>";
-	if (!bytes.empty())
-		::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
-	std::string reply;
-	char buffer[4096];
-	for (;;) {
-		pollfd in = { fd, POLLIN, 0 };
-		if (::poll(&in, 1, timeout_ms) <= 0)
-			break;
-		const ssize_t got = ::recv(fd, buffer, sizeof(buffer), 0);
-		if (got <= 0)
-			break;
-		reply.append(buffer, std::size_t(got));
-	}
-	::close(fd);
-	return reply;
+	return gazed::test::control_exchange(path, bytes, timeout_ms);
 }
 
 nlohmann::json reply_json(const std::string &reply)
