@@ -139,7 +139,6 @@ CalibrationStatus control_calibration(const PointerOutput &pointer)
 	return out;
 }
 
-
 // The parts a reload reconfigures (run_daemon owns them).
 struct LiveParts {
 	FrameProcessor *processor = nullptr;
