@@ -210,10 +210,9 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 			r.outlier = outlier[eye];
 			if (outlier[eye] && !had_state[eye]) {
 				// Nothing to hold (a first frame, a single image): the
-				// measurement stands, flagged, so one image still gives a
-				// gaze; it does not seed the next frame's prior.
+				// measurement (e) stands, flagged, so one image still gives
+				// a gaze; it does not seed the next frame's prior.
 				gaze_[eye].reset();
-				e = estimate[eye];
 			}
 		}
 		r.valid = e.valid;
