@@ -143,11 +143,11 @@ ReloadChanges compare_configs(const Config &running, const Config &fresh)
 	c.pointer = !same(running.pointer, fresh.pointer) || (fresh.pointer.enabled && c.screen);
 	c.hid = !(running.hid == fresh.hid);
 	c.gpio = !(running.gpio == fresh.gpio);
+	const bool record_rules = running.control.allow_record != fresh.control.allow_record ||
+				  running.control.record_dir != fresh.control.record_dir ||
+				  running.control.max_record_seconds != fresh.control.max_record_seconds;
 	c.other_live = running.annotate_every != fresh.annotate_every ||
-		       running.camera_timeout_ms != fresh.camera_timeout_ms ||
-		       running.control.allow_record != fresh.control.allow_record ||
-		       running.control.record_dir != fresh.control.record_dir ||
-		       running.control.max_record_seconds != fresh.control.max_record_seconds;
+		       running.camera_timeout_ms != fresh.camera_timeout_ms || record_rules;
 
 	std::vector<std::string> &l = c.live;
 	if (running.tracker.min_fit_quality != fresh.tracker.min_fit_quality)
@@ -172,9 +172,7 @@ ReloadChanges compare_configs(const Config &running, const Config &fresh)
 		l.push_back("[output] annotate_every");
 	if (running.camera_timeout_ms != fresh.camera_timeout_ms)
 		l.push_back("[camera] timeout_ms");
-	if (running.control.allow_record != fresh.control.allow_record ||
-	    running.control.record_dir != fresh.control.record_dir ||
-	    running.control.max_record_seconds != fresh.control.max_record_seconds)
+	if (record_rules)
 		l.push_back("[control] allow_record, record_dir, max_record_seconds");
 
 	std::vector<std::string> &r = c.restart;
