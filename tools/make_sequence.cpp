@@ -5,12 +5,14 @@
 // warping the photo, and the frames go into a gazed recording with a
 // ground-truth JSON Lines file beside it. See docs/SYNTHETIC_SEQUENCES.md.
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -384,6 +386,199 @@ void erase_eye(cv::Mat &grey, const std::array<algo::Point2f, 6> &lids, double a
 				grey.at<std::uint8_t>(y, x) = blurred.at<std::uint8_t>(y - y0, x - x0);
 }
 
+// ---- Depth-aware warp --------------------------------------------------------
+
+// A triangle mesh over the photo whose vertices have a 3D position (camera
+// mm, at the photo's pose): the 68 landmarks at the face model's depths,
+// forehead and temple anchors of the face model, and an outer ring on
+// a plane behind the face (hair, ears, neck). A head offset moves every
+// vertex in 3D and the photo is warped piecewise affinely; the nose then
+// moves against the cheeks and the face outline as it does on a real head
+// (a single plane homography has no such parallax).
+struct WarpMesh {
+	std::vector<Point3d> points;     // camera mm, photo pose
+	std::vector<cv::Point2f> pixels; // in the photo
+	std::vector<cv::Vec3i> triangles;
+	double plane_z = 0.0;            // head-frame depth of the outer ring's plane
+};
+
+// The outer ring's plane, head +z from the eyes: about the depth of the face
+// outline at the cheeks (the model's jaw points 0 and 16 lie 48 mm behind
+// the canthi), so the outline and what surrounds it move together.
+constexpr double kOuterPlaneZ = 50.0;
+
+Point3d head_to_camera(const std::array<double, 9> &r0, const Point3d &t0, const Point3d &p)
+{
+	const Point3d q = mat_vec(r0, p);
+	return {q.x + t0.x, q.y + t0.y, q.z + t0.z};
+}
+
+bool build_warp_mesh(const algo::Point2f *landmarks, const algo::ModelShape &shape,
+		     const std::array<double, 9> &r0, const Point3d &t0,
+		     const eyesynth::PinholeCamera &camera, WarpMesh &mesh, std::string &error)
+{
+	mesh = WarpMesh{};
+	mesh.plane_z = kOuterPlaneZ;
+	auto add = [&](const Point3d &p, cv::Point2f px) {
+		// Coincident points (a closed mouth's inner lips) would make
+		// degenerate triangles: the first one stands for both.
+		for (const cv::Point2f &q : mesh.pixels)
+			if (std::hypot(q.x - px.x, q.y - px.y) < 1.0)
+				return;
+		mesh.points.push_back(p);
+		mesh.pixels.push_back(px);
+	};
+	// The landmarks where the tracker saw them, at the depth of the face
+	// model at the photo's pose (the fit's own projection is some px off;
+	// back-projecting keeps the photo unchanged at zero offset).
+	for (int i = 0; i < algo::kNumLandmarks; i++) {
+		const double z = head_to_camera(r0, t0, shape[i]).z;
+		if (!(z > 1.0))
+			return error = "face fit depth not positive", false;
+		const algo::Point2f l = landmarks[i];
+		add({(l.x - camera.cx) * z / camera.focal_px, (l.y - camera.cy) * z / camera.focal_px, z}, {l.x, l.y});
+	}
+	// Forehead and temples (the 68 points stop at the brows), head frame:
+	// two rows above the brows receding as they rise and towards the sides
+	// (estimate from lateral photographs, as the model's contour depths).
+	auto anchor = [&](const Point3d &head) {
+		const Point3d p = head_to_camera(r0, t0, head);
+		const algo::Point2f px = eyesynth::project(camera, p);
+		add(p, {px.x, px.y});
+	};
+	for (int b : {17, 19, 21, 22, 24, 26}) {
+		const Point3d &p = shape[b];
+		anchor({p.x, p.y - 20.0, p.z + 4.0 + 0.003 * p.x * p.x});
+		anchor({p.x * 0.95, p.y - 42.0, p.z + 10.0 + 0.006 * p.x * p.x});
+	}
+	for (int j : {0, 16}) {
+		const Point3d &p = shape[j];
+		anchor({p.x, p.y - 22.0, p.z});
+		anchor({p.x * 0.95, p.y - 44.0, p.z + 4.0});
+	}
+	// The outer ring: an ellipse around the face on the plane.
+	constexpr int kRing = 20;
+	for (int k = 0; k < kRing; k++) {
+		const double a = 2.0 * kPi * k / kRing;
+		anchor({105.0 * std::cos(a), 25.0 + 125.0 * std::sin(a), kOuterPlaneZ});
+	}
+
+	float minx = 1e9f, miny = 1e9f, maxx = -1e9f, maxy = -1e9f;
+	for (const cv::Point2f &p : mesh.pixels) {
+		if (!std::isfinite(p.x) || !std::isfinite(p.y))
+			return error = "mesh point not finite", false;
+		minx = std::min(minx, p.x);
+		miny = std::min(miny, p.y);
+		maxx = std::max(maxx, p.x);
+		maxy = std::max(maxy, p.y);
+	}
+	cv::Subdiv2D subdiv(cv::Rect(static_cast<int>(std::floor(minx)) - 2, static_cast<int>(std::floor(miny)) - 2,
+				     static_cast<int>(maxx - minx) + 6, static_cast<int>(maxy - miny) + 6));
+	std::vector<int> index_of_vertex;
+	for (std::size_t i = 0; i < mesh.pixels.size(); i++) {
+		const int v = subdiv.insert(mesh.pixels[i]);
+		if (v >= static_cast<int>(index_of_vertex.size()))
+			index_of_vertex.resize(v + 1, -1);
+		index_of_vertex[v] = static_cast<int>(i);
+	}
+	std::vector<cv::Vec6f> list;
+	subdiv.getTriangleList(list);
+	for (const cv::Vec6f &t : list) {
+		cv::Vec3i tri;
+		bool ok = true;
+		for (int k = 0; k < 3 && ok; k++) {
+			int edge = 0, vertex = 0;
+			const int where = subdiv.locate({t[2 * k], t[2 * k + 1]}, edge, vertex);
+			ok = where == cv::Subdiv2D::PTLOC_VERTEX && vertex < static_cast<int>(index_of_vertex.size()) &&
+			     index_of_vertex[vertex] >= 0;
+			if (ok)
+				tri[k] = index_of_vertex[vertex];
+		}
+		if (ok)
+			mesh.triangles.push_back(tri);
+	}
+	if (mesh.triangles.size() < 100)
+		return error = "triangulation has only " + std::to_string(mesh.triangles.size()) + " triangles", false;
+	return true;
+}
+
+// Barycentric coordinates of p in triangle (a, b, c); false when degenerate.
+bool barycentric(const cv::Point2f &a, const cv::Point2f &b, const cv::Point2f &c, double px, double py,
+		 double &l0, double &l1, double &l2)
+{
+	const double det = (b.y - c.y) * (a.x - c.x) + (c.x - b.x) * (a.y - c.y);
+	if (std::fabs(det) < 1e-6)
+		return false;
+	l0 = ((b.y - c.y) * (px - c.x) + (c.x - b.x) * (py - c.y)) / det;
+	l1 = ((c.y - a.y) * (px - c.x) + (a.x - c.x) * (py - c.y)) / det;
+	l2 = 1.0 - l0 - l1;
+	return true;
+}
+
+// The per-pixel source map of a frame: inside the mesh the piecewise-affine
+// inverse of the moved triangles, the nearest one where they overlap (the
+// nose over the far cheek on a turn); outside it the plane homography of
+// the outer ring (its vertices lie on that plane, so the two meet).
+void build_warp_map(const WarpMesh &mesh, const std::vector<cv::Point2f> &dst, const std::vector<float> &depth,
+		    const cv::Matx33d &outside, cv::Mat &map_x, cv::Mat &map_y, cv::Mat &zbuf)
+{
+	const cv::Matx33d inv = outside.inv();
+	for (int y = 0; y < map_x.rows; y++) {
+		float *mx = map_x.ptr<float>(y), *my = map_y.ptr<float>(y);
+		for (int x = 0; x < map_x.cols; x++) {
+			const double u = inv(0, 0) * x + inv(0, 1) * y + inv(0, 2);
+			const double v = inv(1, 0) * x + inv(1, 1) * y + inv(1, 2);
+			const double w = inv(2, 0) * x + inv(2, 1) * y + inv(2, 2);
+			mx[x] = static_cast<float>(u / w);
+			my[x] = static_cast<float>(v / w);
+		}
+	}
+	zbuf.setTo(cv::Scalar(std::numeric_limits<float>::infinity()));
+	constexpr double kEdge = -1e-4; // shared edges belong to both triangles: no cracks
+	for (const cv::Vec3i &t : mesh.triangles) {
+		const cv::Point2f &a = dst[t[0]], &b = dst[t[1]], &c = dst[t[2]];
+		const int x0 = std::max(0, static_cast<int>(std::floor(std::min({a.x, b.x, c.x}))));
+		const int x1 = std::min(map_x.cols - 1, static_cast<int>(std::ceil(std::max({a.x, b.x, c.x}))));
+		const int y0 = std::max(0, static_cast<int>(std::floor(std::min({a.y, b.y, c.y}))));
+		const int y1 = std::min(map_x.rows - 1, static_cast<int>(std::ceil(std::max({a.y, b.y, c.y}))));
+		const cv::Point2f &sa = mesh.pixels[t[0]], &sb = mesh.pixels[t[1]], &sc = mesh.pixels[t[2]];
+		double l0, l1, l2;
+		if (!barycentric(a, b, c, a.x, a.y, l0, l1, l2))
+			continue; // folded flat: its neighbours cover the pixels
+		for (int y = y0; y <= y1; y++)
+			for (int x = x0; x <= x1; x++) {
+				barycentric(a, b, c, x, y, l0, l1, l2);
+				if (l0 < kEdge || l1 < kEdge || l2 < kEdge)
+					continue;
+				const float z = static_cast<float>(l0 * depth[t[0]] + l1 * depth[t[1]] + l2 * depth[t[2]]);
+				float &zb = zbuf.at<float>(y, x);
+				if (z >= zb)
+					continue;
+				zb = z;
+				map_x.at<float>(y, x) = static_cast<float>(l0 * sa.x + l1 * sb.x + l2 * sc.x);
+				map_y.at<float>(y, x) = static_cast<float>(l0 * sa.y + l1 * sb.y + l2 * sc.y);
+			}
+	}
+}
+
+// Where the warp puts a photo pixel: through its source triangle, or the
+// outside homography beyond the mesh.
+algo::Point2f warp_mesh_point(const WarpMesh &mesh, const std::vector<cv::Point2f> &dst,
+			      const cv::Matx33d &outside, algo::Point2f p)
+{
+	for (const cv::Vec3i &t : mesh.triangles) {
+		double l0, l1, l2;
+		if (!barycentric(mesh.pixels[t[0]], mesh.pixels[t[1]], mesh.pixels[t[2]], p.x, p.y, l0, l1, l2))
+			continue;
+		if (l0 < -1e-6 || l1 < -1e-6 || l2 < -1e-6)
+			continue;
+		return {static_cast<float>(l0 * dst[t[0]].x + l1 * dst[t[1]].x + l2 * dst[t[2]].x),
+			static_cast<float>(l0 * dst[t[0]].y + l1 * dst[t[1]].y + l2 * dst[t[2]].y)};
+	}
+	const cv::Vec3d q = outside * cv::Vec3d(p.x, p.y, 1.0);
+	return {static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2])};
+}
+
 std::string json_vec(const Point3d &p)
 {
 	char b[128];
@@ -398,6 +593,7 @@ int usage(const char *why)
 		     "usage: gazed-make-sequence --photo FACE.jpg --out FILE.gzrec [--truth FILE.jsonl]\n"
 		     "         [--script FILE | --scenario 'cmd; cmd; ...'] [--fps N] [--size W H]\n"
 		     "         [--seed N] [--model shape_predictor_68_face_landmarks.dat] [--png-dir DIR]\n"
+		     "         [--warp depth|plane]\n"
 		     "script commands (one per line, # comments): see docs/SYNTHETIC_SEQUENCES.md\n",
 		     why);
 	return 2;
@@ -409,6 +605,7 @@ int main(int argc, char **argv)
 {
 	std::string photo_path, out_path, truth_path, script_path, scenario, png_dir;
 	std::string model_path = GAZED_DLIB_LANDMARK_MODEL;
+	std::string warp_mode = "depth";
 	double fps_override = 0.0, seed_override = -1.0;
 	int width_override = 0, height_override = 0;
 	for (int i = 1; i < argc; i++) {
@@ -436,6 +633,11 @@ int main(int argc, char **argv)
 			model_path = argv[++i];
 		else if (a == "--png-dir")
 			png_dir = argv[++i];
+		else if (a == "--warp") {
+			warp_mode = argv[++i];
+			if (warp_mode != "depth" && warp_mode != "plane")
+				return usage("--warp is depth or plane");
+		}
 		else if (a == "--fps") {
 			if (!parse_double(argv[++i], fps_override) || fps_override <= 0 || fps_override > 1000)
 				return usage("--fps must be in (0, 1000]");
@@ -551,6 +753,22 @@ int main(int argc, char **argv)
 		centre0[e] = {c.x + t0.x, c.y + t0.y, c.z + t0.z};
 	}
 
+	// The depth-aware warp's mesh; without one, the face plane's homography.
+	WarpMesh mesh;
+	bool depth_warp = warp_mode == "depth";
+	// The mean shape's depths, not the identity fit's: a single photo does
+	// not constrain depth (the fit of grace_hopper.jpg put its nose tip
+	// 94 mm behind the eyes, nose_protrusion -129 mm at sigma 2.5).
+	if (depth_warp && !build_warp_mesh(result.landmarks.data(), algo::face_mean_shape(), r0, t0, camera,
+					   mesh, error)) {
+		std::fprintf(stderr, "gazed-make-sequence: no depth warp (%s): warping with the face plane\n",
+			     error.c_str());
+		depth_warp = false;
+	}
+	std::vector<cv::Point2f> mesh_dst(mesh.points.size());
+	std::vector<float> mesh_depth(mesh.points.size());
+	cv::Mat map_x(H, W, CV_32FC1), map_y(H, W, CV_32FC1), zbuf(H, W, CV_32FC1);
+
 	// Appearance measured from the photo's own eyes: sclera and iris grey.
 	algo::SplitMix64 rng{script.seed * 0x9e3779b97f4a7c15ull + 3};
 	eyesynth::EyeAppearance appearance[2];
@@ -618,9 +836,9 @@ int main(int argc, char **argv)
 		     "{\"header\":true,\"format\":\"gazed-sequence-truth\",\"version\":1,\"photo\":\"%s\","
 		     "\"width\":%d,\"height\":%d,\"fps\":%.6f,\"seed\":%llu,\"focal_px\":%.4f,\"cx\":%.4f,"
 		     "\"cy\":%.4f,\"eyeball_radius_mm\":12.5,\"iris_radius_mm\":6.0,\"pupil_radius_mm\":2.0,"
-		     "\"photo_head\":{\"yaw_deg\":%.4f,\"pitch_deg\":%.4f,\"roll_deg\":%.4f,\"t_mm\":%s}}\n",
+		     "\"warp\":\"%s\",\"photo_head\":{\"yaw_deg\":%.4f,\"pitch_deg\":%.4f,\"roll_deg\":%.4f,\"t_mm\":%s}}\n",
 		     photo_path.c_str(), W, H, script.fps, (unsigned long long)script.seed, focal, camera.cx,
-		     camera.cy, result.head.yaw_deg, result.head.pitch_deg, result.head.roll_deg,
+		     camera.cy, depth_warp ? "depth" : "plane", result.head.yaw_deg, result.head.pitch_deg, result.head.roll_deg,
 		     json_vec(t0).c_str());
 
 	// Walk the segments frame by frame.
@@ -738,14 +956,34 @@ int main(int argc, char **argv)
 		double out_shift = 0.0;
 		if (seg.kind == SegmentKind::Lost && seg.lost_out)
 			out_shift = 1.5 * W * smooth(std::min(1.0, 4.0 * x)) * (1.0 - smooth((x - 0.75) * 4.0));
-		cv::Matx33d K(focal, 0, camera.cx, 0, focal, camera.cy, 0, 0, 1);
-		cv::Matx33d M(rm[0] + tau.x * n0.x / d0, rm[1] + tau.x * n0.y / d0, rm[2] + tau.x * n0.z / d0,
-			      rm[3] + tau.y * n0.x / d0, rm[4] + tau.y * n0.y / d0, rm[5] + tau.y * n0.z / d0,
-			      rm[6] + tau.z * n0.x / d0, rm[7] + tau.z * n0.y / d0, rm[8] + tau.z * n0.z / d0);
-		cv::Matx33d Hm = K * M * K.inv();
-		cv::Matx33d shift(1, 0, out_shift, 0, 1, 0, 0, 0, 1);
-		Hm = shift * Hm;
+		const cv::Matx33d K(focal, 0, camera.cx, 0, focal, camera.cy, 0, 0, 1);
+		const cv::Matx33d shift(1, 0, out_shift, 0, 1, 0, 0, 0, 1);
+		// The plane n0 . X = d, facing along the head's -z.
+		auto plane_homography = [&](double d) {
+			cv::Matx33d M(rm[0] + tau.x * n0.x / d, rm[1] + tau.x * n0.y / d, rm[2] + tau.x * n0.z / d,
+				      rm[3] + tau.y * n0.x / d, rm[4] + tau.y * n0.y / d, rm[5] + tau.y * n0.z / d,
+				      rm[6] + tau.z * n0.x / d, rm[7] + tau.z * n0.y / d, rm[8] + tau.z * n0.z / d);
+			return shift * K * M * K.inv();
+		};
+		// The plane warp: the face plane through the head origin. The
+		// depth warp: its mesh, the outer ring's plane beyond it. Without
+		// an offset both are the identity: such frames take the plane
+		// path, so they stay exactly what they were.
+		bool offset = out_shift != 0.0;
+		for (int k = 0; k < 6; k++)
+			offset = offset || state.head[k] != 0.0;
+		const bool mesh_warp = depth_warp && offset;
+		const cv::Matx33d Hm = mesh_warp ? plane_homography(d0 - mesh.plane_z) : plane_homography(d0);
+		if (mesh_warp)
+			for (std::size_t k = 0; k < mesh.points.size(); k++) {
+				const Point3d q = move(mesh.points[k]);
+				const algo::Point2f px = eyesynth::project(camera, q);
+				mesh_dst[k] = {static_cast<float>(px.x + out_shift), px.y};
+				mesh_depth[k] = static_cast<float>(q.z);
+			}
 		auto warp_pt = [&](algo::Point2f p) {
+			if (mesh_warp)
+				return warp_mesh_point(mesh, mesh_dst, Hm, p);
 			cv::Vec3d q = Hm * cv::Vec3d(p.x, p.y, 1.0);
 			return algo::Point2f{static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2])};
 		};
@@ -770,9 +1008,14 @@ int main(int argc, char **argv)
 						blended(eye_box[e]));
 				source = &blended;
 			}
-			cv::warpPerspective(*source, frame, Hm, frame.size(), cv::INTER_LINEAR,
-					    out_shift != 0.0 ? cv::BORDER_CONSTANT : cv::BORDER_REPLICATE,
-					    cv::Scalar(118));
+			const int border = out_shift != 0.0 ? cv::BORDER_CONSTANT : cv::BORDER_REPLICATE;
+			if (mesh_warp) {
+				build_warp_map(mesh, mesh_dst, mesh_depth, Hm, map_x, map_y, zbuf);
+				cv::remap(*source, frame, map_x, map_y, cv::INTER_LINEAR, border, cv::Scalar(118));
+			} else {
+				cv::warpPerspective(*source, frame, Hm, frame.size(), cv::INTER_LINEAR, border,
+						    cv::Scalar(118));
+			}
 			// A face sliding out has no eye truth for the whole segment
 			// (the shift is not a 3D motion).
 			if (seg.kind == SegmentKind::Lost)
@@ -881,6 +1124,15 @@ int main(int argc, char **argv)
 				      yaw, pitch, roll, json_vec(tf).c_str());
 			line += buf;
 			line += eyes_json;
+			// Where the warp put the photo's 68 landmarks (the tracker's
+			// estimate on the photo, moved).
+			line += ",\"landmarks_px\":[";
+			for (int k = 0; k < algo::kNumLandmarks; k++) {
+				const algo::Point2f q = warp_pt(result.landmarks[k]);
+				std::snprintf(buf, sizeof buf, "%s[%.2f,%.2f]", k ? "," : "", q.x, q.y);
+				line += buf;
+			}
+			line += "]";
 		}
 		line += "}\n";
 		std::fputs(line.c_str(), truth);

@@ -25,11 +25,10 @@ inline const char *kAttentionPhoto = "/usr/share/matplotlib/mpl-data/sample_data
 // screen are at points in its upper part (gazing further down, the renderer's
 // lids hide the pupil centre and the truth calls the eye closed); looks away are 40 deg to the
 // side (the gaze ray meets the screen plane ~0.4 m beside it). The head
-// source has no look away here: our head pose does not see the renderer's
-// head motion as it is scripted (a plane warp of a flat photo: a scripted
-// 18.5 deg yaw reads as -4..+1 deg; a 150 mm step aside reads as the head
-// turned 15 deg towards the camera, which is what a flat face that stays
-// frontal in the image means), so its looks end only at lost faces.
+// source has no look away here: our head pose does not follow the
+// renderer's head motion as it is scripted (with the former plane warp a
+// scripted 18.5 deg yaw read as -4..+1 deg; with the depth warp the yaw
+// slope is 0.36-0.38, docs/POINTER.md), so its looks end only at lost faces.
 inline const char *kAttentionScript =
 	"fixate x=0 y=70 z=0 dur=2.0; "           // look 1
 	"blink dur=0.2; "                         // a blink inside look 1

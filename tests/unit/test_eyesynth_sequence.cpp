@@ -2,6 +2,7 @@
 // recording and its ground truth agree with each other and with the pixels.
 // Skipped (77) when the photo, the dlib model or the tool is missing.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -32,6 +33,31 @@ bool json_number(const std::string &line, const std::string &key, std::size_t fr
 	value = std::strtod(line.c_str() + p, nullptr);
 	if (at)
 		*at = p;
+	return true;
+}
+
+// The 68 points of "landmarks_px" in a truth line.
+bool json_landmarks(const std::string &line, std::vector<std::array<double, 2>> &points)
+{
+	std::size_t p = line.find("\"landmarks_px\":[");
+	if (p == std::string::npos)
+		return false;
+	const char *s = line.c_str() + p + 16;
+	points.clear();
+	for (int i = 0; i < 68; i++) {
+		while (*s == '[' || *s == ',')
+			s++;
+		char *end = nullptr;
+		const double x = std::strtod(s, &end);
+		if (end == s || *end != ',')
+			return false;
+		s = end + 1;
+		const double y = std::strtod(s, &end);
+		if (end == s)
+			return false;
+		s = end + 1;
+		points.push_back({x, y});
+	}
 	return true;
 }
 
@@ -128,4 +154,79 @@ TEST(EyeSynthSequence, TruthMatchesRecording)
 	EXPECT_GT(shut_blink, 0);
 	EXPECT_GT(shut_wink, 3);
 	EXPECT_GE(lost, 4);
+}
+
+// A head turn with the depth warp moves the nose against the face outline
+// (parallax, which a 3D face fit takes yaw from), the plane warp hardly; the
+// rendered pupils stay where the truth puts them while the head turns.
+TEST(EyeSynthSequence, DepthWarpHasParallax)
+{
+	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
+	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool) ||
+	    !std::filesystem::exists(GAZED_DLIB_LANDMARK_MODEL))
+	{
+		std::printf("skipped: %s, the dlib model or %s missing\n", kPhoto, tool.c_str());
+		std::exit(77);
+	}
+	const std::string dir = std::string(GAZED_BINARY_DIR) + "/test_eyesynth_sequence";
+	std::filesystem::create_directories(dir);
+	double shift[2] = {};
+	for (int w = 0; w < 2; w++) {
+		const std::string warp = w == 0 ? "depth" : "plane";
+		const std::string out = dir + "/turn_" + warp + ".gzrec", truth = out + ".truth.jsonl";
+		const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + tool + " --photo " + kPhoto +
+					" --out " + out + " --warp " + warp +
+					" --seed 3 --scenario 'fixate x=0 y=0 z=0 dur=0.2; head yaw=15 dur=0.4; "
+					"fixate dur=0.2' > " + dir + "/turn_log.txt 2>&1";
+		ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+		std::ifstream in(truth);
+		std::vector<std::string> lines;
+		for (std::string l; std::getline(in, l);)
+			lines.push_back(l);
+		ASSERT_EQ(lines.size(), 25u);
+		EXPECT_NE(lines[0].find("\"warp\":\"" + warp + "\""), std::string::npos) << lines[0];
+		std::vector<std::array<double, 2>> first, last;
+		ASSERT_TRUE(json_landmarks(lines[1], first)) << lines[1];
+		ASSERT_TRUE(json_landmarks(lines.back(), last)) << lines.back();
+		// Nose tip (30) against the middle of the outline's cheek points (0, 16).
+		auto nose = [](const std::vector<std::array<double, 2>> &p) {
+			return p[30][0] - 0.5 * (p[0][0] + p[16][0]);
+		};
+		shift[w] = nose(last) - nose(first);
+
+		gazed::hal::RecordingReader reader;
+		std::string error;
+		ASSERT_TRUE(reader.open(out, error)) << error;
+		const int width = reader.header().width;
+		std::vector<std::uint8_t> pixels(reader.frame_bytes());
+		gazed::hal::RecordedFrame frame;
+		std::size_t n = 0;
+		int dark = 0, checked = 0;
+		while (reader.read_next(frame, pixels, error) == gazed::hal::RecordingStatus::Ok) {
+			const std::string &line = lines[++n];
+			for (const char *eye : {"right", "left"}) {
+				const std::size_t at = line.find(std::string("\"") + eye + "\":{");
+				ASSERT_NE(at, std::string::npos) << line;
+				double px = 0, py = 0;
+				std::size_t p = 0;
+				ASSERT_TRUE(json_number(line, "pupil_px", at, px, &p));
+				py = std::strtod(line.c_str() + line.find(',', p) + 1, nullptr);
+				const int xi = static_cast<int>(std::lround(px)), yi = static_cast<int>(std::lround(py));
+				int darkest = 255;
+				for (int dy = -1; dy <= 1; dy++)
+					for (int dx = -1; dx <= 1; dx++)
+						darkest = std::min<int>(darkest, pixels[(yi + dy) * width + xi + dx]);
+				dark += darkest < 80;
+				checked++;
+			}
+		}
+		EXPECT_EQ(n + 1, lines.size());
+		EXPECT_EQ(dark, checked) << warp;
+	}
+	std::printf("nose against the outline after a 15 deg yaw: depth warp %+.1f px, plane %+.1f px\n",
+		    shift[0], shift[1]);
+	// 15 deg turns the nose tip 32 mm in front of the eyes and the cheek
+	// outline 48 mm behind them about 20 mm apart: ~20 px at this distance.
+	EXPECT_GT(shift[0], 12.0);
+	EXPECT_LT(std::fabs(shift[1]), 4.0);
 }
