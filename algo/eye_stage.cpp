@@ -40,8 +40,12 @@ bool EyeStage::configure_core(const EyeStageConfig &config, const BinocularPrior
 			std::to_string(kMaxGazeSamples);
 		return false;
 	}
+	if (!check_eye_aspect_config(config.aspect, error))
+		return false;
 	config_ = config;
 	prior_ = prior && !prior->empty() ? prior : nullptr;
+	for (EyeOpennessFusion &f : fusion_)
+		f.configure(config.aspect, config.closed_threshold);
 	for (GazeTracker &g : gaze_)
 		g.configure(config.gaze);
 	calibrator_.configure(config.calibration);
@@ -82,6 +86,9 @@ void EyeStage::reset()
 {
 	for (GazeTracker &g : gaze_)
 		g.reset();
+	// The baseline is this person's: the next face may be someone else.
+	for (EyeOpennessFusion &f : fusion_)
+		f.reset();
 }
 
 void EyeStage::reset_calibration()
@@ -114,8 +121,14 @@ void EyeStage::process(const GrayImageView &image, const HeadPoseEstimator &head
 	std::array<float, 2> open{ 1.0f, 1.0f };
 	for (int eye = 0; eye < 2; ++eye) {
 		const std::array<Point2f, kEyeLandmarkCount> points = eye_landmarks(out, eye);
-		if (close_)
-			open[eye] = close_->open_probability(image, points, kSides[eye]);
+		openness_[eye] = EyeOpenness{};
+		openness_[eye].open = openness_[eye].forest_open = 1.0f;
+		if (close_) {
+			openness_[eye] = fusion_[eye].update(
+				close_->open_probability(image, points, kSides[eye]),
+				eye_aspect_ratio(points));
+			open[eye] = openness_[eye].open;
+		}
 		obs_[eye].valid = false;
 		obs_[eye].pupil_valid = false;
 		// A closed eye is held without looking at it.
@@ -123,6 +136,10 @@ void EyeStage::process(const GrayImageView &image, const HeadPoseEstimator &head
 			observer_.observe(image, points, kSides[eye], obs_[eye]);
 	}
 	process_observations({ &obs_[0], &obs_[1] }, open, neutral, camera, out);
+	for (int eye = 0; eye < 2; ++eye) {
+		out.eyes[eye].forest_open = openness_[eye].forest_open;
+		out.eyes[eye].ear_ratio = openness_[eye].ear_ratio;
+	}
 	last_ns_ = clock_ ? clock_->now_ns() - t0 : 0;
 }
 
@@ -153,6 +170,7 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 		previous_theta[eye] = gaze_[eye].theta();
 		r.observed = true;
 		r.open = open[eye];
+		r.forest_open = open[eye];  // process() puts the forest's own here
 		r.closed = open[eye] < config_.closed_threshold;
 		if (r.closed && config_.failure_handling)
 			continue;

@@ -2,8 +2,11 @@
 // pose: for each eye the eye-close detector, the observation (eye region,
 // iris classifier, mean shift, edges), the MAP gaze (algo/gaze_tracker.h) on
 // the eyeball (algo/eyeball.h), then failure handling (section 6.4):
-//   - an eye the detector calls closed (P(open) < closed_threshold) keeps its
-//     previous state, flagged held (and is not observed: no time spent);
+//   - an eye whose P(open) is below closed_threshold is closed: it keeps its
+//     previous state, flagged held (and is not observed: no time spent).
+//     P(open) is the eye-close forest's fused with the eyelid landmarks' eye
+//     aspect ratio against this person's open-eye baseline
+//     (algo/eye_aspect.h; config.aspect.enabled false: the forest's alone);
 //   - an eye whose observation gives no estimate keeps its previous state;
 //   - when both eyes were estimated and their joint state is an outlier of
 //     the two-eye k-means prior (algo/binocular_prior.h, >= 0.2 rad from
@@ -40,6 +43,7 @@
 #include <string>
 
 #include "algo/binocular_prior.h"
+#include "algo/eye_aspect.h"
 #include "algo/eye_close_detector.h"
 #include "algo/eye_observation.h"
 #include "algo/eye_types.h"
@@ -56,6 +60,7 @@ struct EyeStageConfig {
 	GazeTrackerConfig gaze;
 	IrisCalibrationConfig calibration;
 	float closed_threshold = 0.5f;  // P(open) below this: closed
+	EyeAspectConfig aspect;         // the forest fused with the eyelid geometry
 	double outlier_rad = kDefaultBinocularOutlierRad;
 	bool failure_handling = true;   // hold on closed eyes and two-eye outliers
 	bool calibrate = true;          // false: population iris radius throughout
@@ -90,8 +95,8 @@ public:
 				  const std::array<float, 2> &open, const ModelShape &neutral,
 				  const CameraIntrinsics &camera, FrameResult &out);
 
-	// Forget the gaze states (the face was lost). Calibration is kept, as the
-	// head pose keeps its identity.
+	// Forget the gaze states and the open-eye EAR baselines (the face was
+	// lost). Calibration is kept, as the head pose keeps its identity.
 	void reset();
 	// New user: also restart the iris calibration.
 	void reset_calibration();
@@ -100,6 +105,9 @@ public:
 	const IrisCalibrator &calibrator() const { return calibrator_; }
 	const GazeTracker &tracker(int eye) const { return gaze_[eye]; }
 	const EyeObservation &observation(int eye) const { return obs_[eye]; }
+	// This frame's closed-decision inputs of an eye (process() only).
+	const EyeOpenness &openness(int eye) const { return openness_[eye]; }
+	const EyeOpennessFusion &fusion(int eye) const { return fusion_[eye]; }
 	const EyeStageConfig &config() const { return config_; }
 
 	void set_clock(StageClock *clock) { clock_ = clock; }
@@ -120,6 +128,8 @@ private:
 	std::array<GazeTracker, 2> gaze_{};
 	IrisCalibrator calibrator_;
 	std::array<EyeObservation, 2> obs_{};
+	std::array<EyeOpennessFusion, 2> fusion_{};
+	std::array<EyeOpenness, 2> openness_{};
 	StageClock *clock_ = nullptr;
 	std::int64_t last_ns_ = 0;
 	std::uint64_t outliers_ = 0;

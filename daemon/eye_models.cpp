@@ -54,6 +54,9 @@ algo::EyeStageConfig eye_stage_config(const EyesConfig &config, const EyeModels 
 	algo::EyeStageConfig out;
 	out.observer = models.observer;
 	out.closed_threshold = config.closed_threshold;
+	out.aspect.enabled = config.ear_fusion;
+	out.aspect.closed_ratio = config.ear_closed_ratio;
+	out.aspect.baseline_frames = config.ear_baseline_frames;
 	out.failure_handling = config.failure_handling;
 	out.calibration.frames = config.calibration_frames;
 	return out;

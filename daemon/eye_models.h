@@ -24,6 +24,11 @@ struct EyesConfig {
 	std::string eye_close_model = default_models_dir() + "/eye-close.gzforest";
 	std::string binocular_model = default_models_dir() + "/binocular.gzkmeans";
 	float closed_threshold = 0.5f;
+	// The forest fused with the eyelid landmarks' eye aspect ratio
+	// (algo/eye_aspect.h).
+	bool ear_fusion = true;
+	float ear_closed_ratio = 0.75f;
+	int ear_baseline_frames = 90;
 	bool failure_handling = true;
 	int calibration_frames = 20;
 };

@@ -28,9 +28,11 @@ bool same(const algo::HeadPoseConfig &a, const algo::HeadPoseConfig &b)
 bool same(const EyesConfig &a, const EyesConfig &b)
 {
 	return std::tie(a.enabled, a.iris_model, a.eye_close_model, a.binocular_model,
-			a.closed_threshold, a.failure_handling, a.calibration_frames) ==
+			a.closed_threshold, a.ear_fusion, a.ear_closed_ratio, a.ear_baseline_frames,
+			a.failure_handling, a.calibration_frames) ==
 	       std::tie(b.enabled, b.iris_model, b.eye_close_model, b.binocular_model,
-			b.closed_threshold, b.failure_handling, b.calibration_frames);
+			b.closed_threshold, b.ear_fusion, b.ear_closed_ratio, b.ear_baseline_frames,
+			b.failure_handling, b.calibration_frames);
 }
 
 bool same(const MqttConfig &a, const MqttConfig &b)

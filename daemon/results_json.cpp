@@ -85,11 +85,13 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 			for (int eye = 0; eye < 2; ++eye) {
 				const algo::EyeResult &e = r.eyes[eye];
 				line.add("%s\"%s\":{\"open\":%.3f,\"closed\":%s,\"valid\":%s,"
-					 "\"held\":%s,\"outlier\":%s",
+					 "\"held\":%s,\"outlier\":%s,\"forest_open\":%.3f,"
+					 "\"ear_ratio\":%.3f",
 					 eye ? "," : "", eye == algo::kEyeRight ? "right" : "left",
 					 finite(e.open), e.closed ? "true" : "false",
 					 e.valid ? "true" : "false", e.held ? "true" : "false",
-					 e.outlier ? "true" : "false");
+					 e.outlier ? "true" : "false", finite(e.forest_open),
+					 finite(e.ear_ratio));
 				if (e.valid)
 					line.add(",\"pupil\":[%.2f,%.2f],\"gaze\":[%.4f,%.4f,%.4f]",
 						 finite(e.pupil.x), finite(e.pupil.y), finite(e.gaze[0]),

@@ -20,13 +20,16 @@ if(GAZED_WITH_GPIOD AND GAZED_WITH_HIDG AND GAZED_WITH_UHID AND GAZED_WITH_HIDAP
     RESOURCE_LOCK gazed_kernel_lab
     ENVIRONMENT "GAZED_LAB_TEST_TIMEOUT=600;GAZED_LAB_TIMEOUT=720")
   add_dependencies(gazed-gpio-sim-check gazed-make-sequence)
-  # The eye stage does not see both eyes close on gazed-make-sequence
-  # sequences (docs/BLINK_SWITCH.md), so the deliberate blink is not
-  # detected: 0 pulses, 0 presses. The wiring itself passes with a wink of
-  # the eye that is seen closing (wink_right with the shipped model and
-  # sequence maker): gazed_blink_check.sh host BUILD_DIR ... wink_right.
+  # The script runs gazed with [tracker] detector_upsample = 0 (TCG is
+  # slow), and on this sequence the landmarks then follow the lids less
+  # (EAR / open baseline median 0.76 on the closed frames, 0.64 with the
+  # default upsampling): run on the host, the deliberate blink is not
+  # detected (0 gestures), while with the default detector the same
+  # sequence gives exactly the one blink (docs/BLINK_SWITCH.md). The
+  # wiring itself passed with a wink: gazed_blink_check.sh host BUILD_DIR
+  # ... wink_right (before the EAR fusion; not rerun).
   gazed_known_failing(kernel_lab_blink
-    "the eye stage does not see both eyes close in the deliberate blink (0 of its 18 frames)")
+    "with detector_upsample = 0 the deliberate blink is not seen (host run: 0 gestures)")
 else()
   message(STATUS "gazed: gpiod, a HID backend or gazed-make-sequence missing: kernel_lab_blink not registered")
 endif()

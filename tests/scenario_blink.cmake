@@ -16,11 +16,10 @@ if(TARGET gazed-make-sequence)
     set_tests_properties(blink_scenario_${case} PROPERTIES LABELS scenario
       SKIP_RETURN_CODE ${GAZED_SKIP_CODE} TIMEOUT 600)
   endforeach()
-  # The eye-close model is only just "closed" on the right eye's closed lid
-  # from the tracker's landmarks (P(open) median ~0.52); the left eye's
-  # miss was the sequence maker's and is fixed (docs/BLINK_SWITCH.md).
-  gazed_known_failing(blink_scenario_DeliberateBlinksTriggerOnceEach
-    "the eye stage sees both eyes closed on 18 of 51 closed frames (right eye P(open) ~0.52)")
+  # The right wink is missed: the landmarks barely follow one eye closing
+  # (EAR / open baseline median 0.76 on the winking eye, 0.79 on the open
+  # one) and the eye-close model is at P(open) ~0.56 on that closed lid
+  # (docs/BLINK_SWITCH.md).
   gazed_known_failing(blink_scenario_WinksAndDoubleBlinksToldApart
-    "the eye stage misses the right eye closing: right wink, double blink and blink missed")
+    "the eye stage misses the right wink (seen closed on 5 of its 15 closed frames)")
 endif()

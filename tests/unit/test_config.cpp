@@ -149,3 +149,40 @@ TEST(Config, MissingFileIsAnError)
 	EXPECT_FALSE(load_config_file("/nonexistent/gazed.toml", config, error));
 	EXPECT_NE(error.find("/nonexistent/gazed.toml"), std::string::npos) << error;
 }
+
+// The closed decision's [eyes] keys (algo/eye_aspect.h): the shipped file's
+// values are the built-in ones, values reach the eye stage's config, and out
+// of range is refused naming the key.
+TEST(Config, EyeAspectKeys)
+{
+	Config from_file;
+	std::string error;
+	ASSERT_TRUE(load_config_file(GAZED_SOURCE_DIR "/config/gazed.toml", from_file, error)) << error;
+	const Config built_in;
+	EXPECT_EQ(from_file.eyes.ear_fusion, built_in.eyes.ear_fusion);
+	EXPECT_FLOAT_EQ(from_file.eyes.ear_closed_ratio, built_in.eyes.ear_closed_ratio);
+	EXPECT_EQ(from_file.eyes.ear_baseline_frames, built_in.eyes.ear_baseline_frames);
+	const gazed::algo::EyeAspectConfig algo_defaults;
+	EXPECT_EQ(built_in.eyes.ear_fusion, algo_defaults.enabled);
+	EXPECT_FLOAT_EQ(built_in.eyes.ear_closed_ratio, algo_defaults.closed_ratio);
+	EXPECT_EQ(built_in.eyes.ear_baseline_frames, algo_defaults.baseline_frames);
+
+	Config config;
+	ASSERT_TRUE(parse("[eyes]\near_fusion = false\near_closed_ratio = 0.6\n"
+			  "ear_baseline_frames = 120\n",
+			  config, error))
+		<< error;
+	EXPECT_FALSE(config.eyes.ear_fusion);
+	EXPECT_FLOAT_EQ(config.eyes.ear_closed_ratio, 0.6f);
+	EXPECT_EQ(config.eyes.ear_baseline_frames, 120);
+	const gazed::algo::EyeStageConfig stage =
+		gazed::daemon::eye_stage_config(config.eyes, gazed::daemon::EyeModels{});
+	EXPECT_FALSE(stage.aspect.enabled);
+	EXPECT_FLOAT_EQ(stage.aspect.closed_ratio, 0.6f);
+	EXPECT_EQ(stage.aspect.baseline_frames, 120);
+
+	EXPECT_FALSE(parse("[eyes]\near_closed_ratio = 1.5\n", config, error));
+	EXPECT_NE(error.find("eyes.ear_closed_ratio"), std::string::npos) << error;
+	EXPECT_FALSE(parse("[eyes]\near_baseline_frames = 1000\n", config, error));
+	EXPECT_NE(error.find("eyes.ear_baseline_frames"), std::string::npos) << error;
+}

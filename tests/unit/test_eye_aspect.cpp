@@ -1,0 +1,242 @@
+// The eye stage's closed decision from the eye-close forest and the eyelid
+// geometry (algo/eye_aspect.h): the eye aspect ratio, the per-person open-eye
+// baseline (quantile, fixed capacity, what joins it, reset) and the fusion
+// (the geometry decides a closure the forest only half sees, a confident
+// forest vetoes or confirms). No allocation per frame.
+#include <cmath>
+#include <limits>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "algo/eye_aspect.h"
+#include "algo/eye_stage.h"
+#include "tests/support/alloc_counter.h"
+
+using namespace gazed::algo;
+
+namespace {
+
+// An eye 30 px wide whose lids are `height` px apart at both lid points
+// (dlib order: corner, two upper, corner, two lower).
+std::array<Point2f, kEyeLandmarkCount> eye(float height, float width = 30.0f)
+{
+	const float h = 0.5f * height, x = 100.0f, y = 50.0f;
+	return { Point2f{ x, y },
+		 Point2f{ x + width / 3, y - h },
+		 Point2f{ x + 2 * width / 3, y - h },
+		 Point2f{ x + width, y },
+		 Point2f{ x + 2 * width / 3, y + h },
+		 Point2f{ x + width / 3, y + h } };
+}
+
+EyeOpennessFusion configured(const EyeAspectConfig &config = {})
+{
+	EyeOpennessFusion f;
+	f.configure(config, 0.5f);
+	return f;
+}
+
+// Feeds n frames of one forest P(open) and EAR, returns the last outcome.
+EyeOpenness feed(EyeOpennessFusion &f, int n, float forest, float ear)
+{
+	EyeOpenness out;
+	for (int i = 0; i < n; ++i)
+		out = f.update(forest, ear);
+	return out;
+}
+
+} // namespace
+
+TEST(EyeAspect, RatioOfSixLandmarks)
+{
+	EXPECT_NEAR(eye_aspect_ratio(eye(9.0f)), 0.3f, 1e-6f);
+	EXPECT_NEAR(eye_aspect_ratio(eye(1.5f)), 0.05f, 1e-6f);
+	// Scale-free: a nearer face has the same ratio.
+	EXPECT_NEAR(eye_aspect_ratio(eye(18.0f, 60.0f)), 0.3f, 1e-6f);
+	// (|p1-p5| + |p2-p4|) / (2 |p0-p3|): the two lid gaps may differ.
+	auto p = eye(9.0f);
+	p[2].y += 3.0f;
+	EXPECT_NEAR(eye_aspect_ratio(p), (9.0f + 6.0f) / 60.0f, 1e-6f);
+	// No width or a point that is not finite: no ratio.
+	auto same = eye(9.0f);
+	same[3] = same[0];
+	EXPECT_EQ(eye_aspect_ratio(same), -1.0f);
+	auto bad = eye(9.0f);
+	bad[4].x = std::numeric_limits<float>::quiet_NaN();
+	EXPECT_EQ(eye_aspect_ratio(bad), -1.0f);
+}
+
+TEST(EyeAspect, BaselineIsAHighQuantileOfTheLastFrames)
+{
+	EarBaseline b;
+	b.configure(50, 10, 0.8f);
+	for (int i = 0; i < 9; ++i)
+		b.add(0.30f);
+	EXPECT_FALSE(b.ready());
+	b.add(0.30f);
+	EXPECT_TRUE(b.ready());
+	EXPECT_FLOAT_EQ(b.value(), 0.30f);
+	// A few closed frames that slipped in do not move the quantile.
+	for (int i = 0; i < 5; ++i)
+		b.add(0.05f);
+	EXPECT_FLOAT_EQ(b.value(), 0.30f);
+	// Capacity 50: after 50 frames of a new level only that level is left.
+	for (int i = 0; i < 50; ++i)
+		b.add(0.22f);
+	EXPECT_EQ(b.count(), 50);
+	EXPECT_FLOAT_EQ(b.value(), 0.22f);
+	// The quantile itself: 0..0.49 in steps of 0.01, 80 % -> 0.39.
+	for (int i = 0; i < 50; ++i)
+		b.add(0.01f * float(i));
+	EXPECT_NEAR(b.value(), 0.39f, 1e-6f);
+	b.reset();
+	EXPECT_EQ(b.count(), 0);
+	EXPECT_FALSE(b.ready());
+}
+
+TEST(EyeAspect, ForestAloneUntilTheBaselineIsReady)
+{
+	EyeOpennessFusion f = configured();
+	for (int i = 0; i < 9; ++i) {
+		const EyeOpenness o = f.update(0.8f, 0.3f);
+		EXPECT_FALSE(o.fused);
+		EXPECT_EQ(o.open, 0.8f);
+		EXPECT_EQ(o.ear_ratio, 0.0f);
+	}
+	// The tenth frame completes the baseline; the next one is fused.
+	const EyeOpenness o = f.update(0.8f, 0.3f);
+	EXPECT_EQ(o.forest_open, 0.8f);
+	EXPECT_FALSE(o.fused);
+	const EyeOpenness next = f.update(0.8f, 0.3f);
+	EXPECT_TRUE(next.fused);
+	EXPECT_NEAR(next.ear_ratio, 1.0f, 1e-6f);
+	EXPECT_GT(next.open, 0.95f);
+	// Without landmarks (no EAR) the forest decides.
+	EXPECT_EQ(f.update(0.3f, -1.0f).open, 0.3f);
+}
+
+TEST(EyeAspect, GeometryDecidesWhatTheForestOnlyHalfSees)
+{
+	// The right eye of the blink sequences: the forest is near 0.5 on the
+	// closed seam, the lids are shut.
+	EyeOpennessFusion f = configured();
+	feed(f, 30, 0.79f, 0.28f);
+	const EyeOpenness shut = f.update(0.52f, 0.08f);
+	EXPECT_TRUE(shut.fused);
+	EXPECT_LT(shut.open, 0.1f);
+	// Open again.
+	EXPECT_GT(f.update(0.79f, 0.28f).open, 0.9f);
+	// The same relative drop for a person whose open eyes are narrower.
+	EyeOpennessFusion narrow = configured();
+	feed(narrow, 30, 0.79f, 0.20f);
+	EXPECT_LT(narrow.update(0.52f, 0.057f).open, 0.1f);
+	EXPECT_GT(narrow.update(0.79f, 0.20f).open, 0.9f);
+}
+
+TEST(EyeAspect, ConfidentForestVetoesOrConfirms)
+{
+	EyeOpennessFusion f = configured();
+	feed(f, 30, 0.9f, 0.30f);
+	// Looking down lowers the upper lid (ratio 0.5): a confident forest
+	// keeps the eye open.
+	EXPECT_GE(f.update(0.98f, 0.15f).open, 0.5f);
+	// A hesitant forest with the same lids: closed.
+	EXPECT_LT(f.update(0.6f, 0.15f).open, 0.5f);
+	// A confident closed forest confirms a closure the landmarks only
+	// half follow (ratio 0.8).
+	EXPECT_LT(f.update(0.1f, 0.24f).open, 0.5f);
+	// A wide open eye overrides a forest that is merely unsure.
+	EXPECT_GE(f.update(0.3f, 0.30f).open, 0.5f);
+}
+
+TEST(EyeAspect, ClosedFramesStayOutOfTheBaseline)
+{
+	EyeOpennessFusion f = configured();
+	feed(f, 30, 0.9f, 0.30f);
+	const float before = f.baseline().value();
+	// A long rest with the eyes shut (the eyes-open gesture): every frame
+	// stays closed, the baseline does not sink to the closed lids.
+	for (int i = 0; i < 300; ++i)
+		EXPECT_LT(f.update(0.45f, 0.06f).open, 0.5f) << i;
+	EXPECT_FLOAT_EQ(f.baseline().value(), before);
+	EXPECT_EQ(f.baseline().count(), 30);
+}
+
+TEST(EyeAspect, FaceFoundWithItsEyesShut)
+{
+	// While the baseline fills, the forest gates it: shut frames it calls
+	// closed do not become the open-eye reference.
+	EyeOpennessFusion f = configured();
+	for (int i = 0; i < 40; ++i)
+		EXPECT_EQ(f.update(0.1f, 0.06f).open, 0.1f);
+	EXPECT_EQ(f.baseline().count(), 0);
+	feed(f, 10, 0.9f, 0.30f);
+	EXPECT_TRUE(f.baseline().ready());
+	EXPECT_LT(f.update(0.45f, 0.06f).open, 0.5f);
+}
+
+TEST(EyeAspect, ResetForgetsThePerson)
+{
+	EyeOpennessFusion f = configured();
+	feed(f, 30, 0.9f, 0.30f);
+	f.reset();
+	EXPECT_EQ(f.baseline().count(), 0);
+	const EyeOpenness o = f.update(0.45f, 0.06f);
+	EXPECT_FALSE(o.fused);
+	EXPECT_EQ(o.open, 0.45f);
+}
+
+TEST(EyeAspect, DisabledIsTheForestAlone)
+{
+	EyeAspectConfig config;
+	config.enabled = false;
+	EyeOpennessFusion f = configured(config);
+	feed(f, 30, 0.9f, 0.30f);
+	const EyeOpenness o = f.update(0.52f, 0.06f);
+	EXPECT_FALSE(o.fused);
+	EXPECT_EQ(o.open, 0.52f);
+}
+
+TEST(EyeAspect, ConfigIsChecked)
+{
+	std::string error;
+	EXPECT_TRUE(check_eye_aspect_config(EyeAspectConfig{}, error)) << error;
+	EyeAspectConfig c;
+	c.closed_ratio = 1.2f;
+	EXPECT_FALSE(check_eye_aspect_config(c, error));
+	EXPECT_NE(error.find("ear_closed_ratio"), std::string::npos) << error;
+	c = {};
+	c.baseline_frames = kEarBaselineCapacity + 1;
+	EXPECT_FALSE(check_eye_aspect_config(c, error));
+	EXPECT_NE(error.find("ear_baseline_frames"), std::string::npos) << error;
+	c = {};
+	c.baseline_min_frames = c.baseline_frames + 1;
+	EXPECT_FALSE(check_eye_aspect_config(c, error));
+	// The eye stage refuses a bad one.
+	EyeStageConfig stage_config;
+	stage_config.aspect.closed_ratio = 0.0f;
+	auto stage = std::make_unique<EyeStage>();
+	EXPECT_FALSE(stage->configure_core(stage_config, nullptr, error));
+	EXPECT_NE(error.find("ear_closed_ratio"), std::string::npos) << error;
+}
+
+TEST(EyeAspect, NoAllocationPerFrame)
+{
+	EyeOpennessFusion f = configured();
+	EyeAspectConfig big;
+	big.baseline_frames = kEarBaselineCapacity;
+	EyeOpennessFusion g = configured(big);
+	const auto open = eye(9.0f), shut = eye(1.5f);
+	float sink = 0.0f;
+	gazed::test::AllocationScope scope;
+	for (int i = 0; i < 1000; ++i) {
+		const auto &p = i % 40 < 10 ? shut : open;
+		sink += f.update(0.7f, eye_aspect_ratio(p)).open;
+		sink += g.update(0.7f, eye_aspect_ratio(p)).open;
+		if (i == 500)
+			f.reset();
+	}
+	EXPECT_EQ(scope.count(), 0u);
+	EXPECT_GT(sink, 0.0f);
+}
