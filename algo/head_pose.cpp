@@ -131,8 +131,8 @@ bool HeadPoseEstimator::configure(const HeadPoseConfig &config, int image_width,
 		error = "head pose: iteration counts must be >= 1";
 		return false;
 	}
-	if (!(config.max_rms_px > 0.0)) {
-		error = "head pose: max_rms_px must be > 0";
+	if (!(config.max_rms_px > 0.0) || !(config.max_rms_eye_distance >= 0.0)) {
+		error = "head pose: max_rms_px must be > 0 and max_rms_eye_distance >= 0";
 		return false;
 	}
 	if (config.has_principal_point &&
@@ -596,12 +596,18 @@ bool HeadPoseEstimator::update(const Point2f *landmarks, HeadPose &out)
 		observed.col(i) << landmarks[i].x, landmarks[i].y;
 	}
 
+	// The residual limit scales with the face (see max_rms_eye_distance).
+	const Vec2 right_eye = 0.5 * (observed.col(36) + observed.col(39));
+	const Vec2 left_eye = 0.5 * (observed.col(42) + observed.col(45));
+	const double max_rms = std::max(config_.max_rms_px,
+					config_.max_rms_eye_distance * (left_eye - right_eye).norm());
+
 	FrameState state;
 	bool fitted = false;
 	if (tracking_) {
 		state = previous_;
 		fit_frame(observed, state, true, config_.max_iterations);
-		fitted = rms_px(observed, state) <= 0.5 * config_.max_rms_px;
+		fitted = rms_px(observed, state) <= 0.5 * max_rms;
 	}
 	if (!fitted) {
 		FrameState fresh;
@@ -613,7 +619,7 @@ bool HeadPoseEstimator::update(const Point2f *landmarks, HeadPose &out)
 			return false;
 		}
 	}
-	if (!(rms_px(observed, state) <= config_.max_rms_px)) {
+	if (!(rms_px(observed, state) <= max_rms)) {
 		reset_tracking();
 		return false;
 	}

@@ -44,7 +44,8 @@
 // the initial focal (config focal_px, else the image width).
 //
 // Start of a fit: tracking starts from the previous frame's pose; the first
-// frame (and any tracked fit whose RMS exceeds max_rms_px / 2) is fitted
+// frame (and any tracked fit whose RMS exceeds half the limit, see
+// max_rms_px) is fitted
 // from two starts, a perspective-refined scaled-orthographic alignment
 // (POSIT) and a frontal face at the depth its eye distance implies, and the
 // better result is kept.
@@ -96,7 +97,17 @@ struct HeadPoseConfig {
 	double w_focal = 0.01;          // ours, per px^2
 	int max_iterations = 15;        // LM iterations per frame
 	int calibration_iterations = 30; // LM iterations of the identity solve
-	double max_rms_px = 12.0;       // a worse fit reports valid = false
+	// A fit whose RMS residual exceeds max(max_rms_px, max_rms_eye_distance
+	// x the observed eye distance) reports valid = false. The residual of a
+	// fit grows with the face's size in the image (landmark error and the
+	// mean identity's shape error are both a share of the face), so a fixed
+	// pixel limit refused every face close to the camera: 7 of the 44
+	// pupils-dev photos (eye distance 108-232 px, RMS 13.6-26.4 px, that is
+	// 0.08-0.13 eye distances, as the smaller faces). 0.15 is the 12 px at
+	// an 80 px eye distance (a webcam user at about 55 cm, 640 px wide), so
+	// nothing changes for faces up to that size.
+	double max_rms_px = 12.0;
+	double max_rms_eye_distance = 0.15;
 };
 
 class HeadPoseEstimator
@@ -112,7 +123,7 @@ public:
 
 	// landmarks: 68 points in pixels (dlib order). Returns false and
 	// out.valid = false when the points are not finite, before configure(),
-	// or when the fit fails (rms above max_rms_px); the temporal state is
+	// or when the fit fails (rms above the limit, see max_rms_px); the temporal state is
 	// then forgotten, as by reset_tracking().
 	bool update(const Point2f *landmarks, HeadPose &out);
 

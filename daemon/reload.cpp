@@ -18,11 +18,11 @@ bool same(const algo::HeadPoseConfig &a, const algo::HeadPoseConfig &b)
 	return std::tie(a.focal_px, a.has_principal_point, a.cx, a.cy, a.calibration_frames,
 			a.jaw_weight, a.w_identity, a.w_expression, a.w_expression_smooth,
 			a.w_rotation_smooth, a.w_translation_smooth, a.w_focal, a.max_iterations,
-			a.calibration_iterations, a.max_rms_px) ==
+			a.calibration_iterations, a.max_rms_px, a.max_rms_eye_distance) ==
 	       std::tie(b.focal_px, b.has_principal_point, b.cx, b.cy, b.calibration_frames,
 			b.jaw_weight, b.w_identity, b.w_expression, b.w_expression_smooth,
 			b.w_rotation_smooth, b.w_translation_smooth, b.w_focal, b.max_iterations,
-			b.calibration_iterations, b.max_rms_px);
+			b.calibration_iterations, b.max_rms_px, b.max_rms_eye_distance);
 }
 
 bool same(const EyesConfig &a, const EyesConfig &b)

@@ -320,6 +320,61 @@ void single_frames(double focal_px, unsigned seed, const char *name, double max_
 
 TEST(HeadPose, SingleFramesKnownFocal) { single_frames(600.0, 21, "single, focal 600", 20.0); }
 
+// The same face with the same landmark error as a share of its size, far
+// (600 mm) and near (200 mm, three times larger in the image): both fits are
+// accepted with about the same residual per eye distance; a fixed pixel limit
+// refused the near one (real photos of faces near the camera got no head
+// pose, hence no gaze). Landmarks no face explains are still refused near.
+TEST(HeadPose, AFitIsJudgedRelativeToTheFaceSize)
+{
+	HeadPoseConfig config;
+	config.calibration_frames = 0;
+	HeadPoseEstimator &estimator = shared_estimator();
+	if (!configure(estimator, config))
+		return;
+	std::mt19937 rng(31);
+	const auto subject = test::random_subject(rng);
+	gazed::algo::ModelShape shape;
+	gazed::algo::face_synthesize(subject.identity.data(), nullptr, shape);
+	std::normal_distribution<double> normal(0.0, 1.0);
+	std::array<double, 2 * gazed::algo::kNumLandmarks> pattern;
+	for (double &n : pattern)
+		n = normal(rng);
+	test::SyntheticCamera camera;
+	camera.focal_px = 640.0;
+	camera.noise_px = 0.0;
+	const auto noisy = [&](double depth_mm, double share) {
+		std::array<gazed::algo::Point2f, gazed::algo::kNumLandmarks> p;
+		test::project_shape(shape, test::rotation_from_angles(10.0, -5.0, 3.0),
+				    Eigen::Vector3d(0.0, 0.0, depth_mm), camera, nullptr, p);
+		const double d = 0.5 * std::hypot(p[42].x + p[45].x - p[36].x - p[39].x,
+						  p[42].y + p[45].y - p[36].y - p[39].y);
+		for (int i = 0; i < gazed::algo::kNumLandmarks; i++) {
+			p[i].x += static_cast<float>(share * d * pattern[2 * i]);
+			p[i].y += static_cast<float>(share * d * pattern[2 * i + 1]);
+		}
+		return std::make_pair(p, d);
+	};
+	HeadPose far_pose, near_pose, garbage_pose;
+	const auto far = noisy(600.0, 0.06);
+	estimator.reset_tracking();
+	ASSERT_TRUE(estimator.update(far.first.data(), far_pose));
+	const auto near = noisy(200.0, 0.06);
+	estimator.reset_tracking();
+	EXPECT_TRUE(estimator.update(near.first.data(), near_pose));
+	std::printf("eye distance %.0f px: rms %.2f px (%.3f); %.0f px: rms %.2f px (%.3f)\n",
+		    far.second, far_pose.rms_residual_px, far_pose.rms_residual_px / far.second,
+		    near.second, near_pose.rms_residual_px, near_pose.rms_residual_px / near.second);
+	EXPECT_LT(far_pose.rms_residual_px, config.max_rms_px);
+	EXPECT_GT(near_pose.rms_residual_px, config.max_rms_px);
+	EXPECT_NEAR(near_pose.rms_residual_px / near.second, far_pose.rms_residual_px / far.second,
+		    0.25 * far_pose.rms_residual_px / far.second);
+	EXPECT_NEAR(near_pose.t_mm[2], 200.0, 20.0);
+	const auto garbage = noisy(200.0, 0.3);
+	estimator.reset_tracking();
+	EXPECT_FALSE(estimator.update(garbage.first.data(), garbage_pose));
+}
+
 // Focal left at its initial guess (image width 640 px, 6.7 % long): depth
 // scales with it.
 TEST(HeadPose, SingleFramesInitialFocal) { single_frames(0.0, 22, "single, focal 640", 80.0); }
