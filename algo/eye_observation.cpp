@@ -248,11 +248,53 @@ void morphology(const std::uint8_t *in, int w, const RectI &box, bool erode, std
 	}
 }
 
+constexpr int kLimbusPoints = 24;
+
+struct LimbusArc {
+	std::array<float, kLimbusPoints> c, s;
+	LimbusArc()
+	{
+		for (int k = 0; k < kLimbusPoints; ++k) {
+			c[k] = std::cos(6.2831853f * k / kLimbusPoints);
+			s[k] = std::sin(6.2831853f * k / kLimbusPoints);
+		}
+	}
+};
+
+const LimbusArc kLimbusArc;
+
+// Mean outward gradient along the circle's points that lie where allowed
+// (w x h sub-image, gradient gx, gy); -1e30 when under a quarter of them do.
+float limbus_score(const float *gx, const float *gy, const std::uint8_t *allowed, int w, int h,
+		   float cx, float cy, float r, const LimbusArc &arc)
+{
+	float sum = 0.0f;
+	int visible = 0;
+	for (int k = 0; k < kLimbusPoints; ++k) {
+		const float x = cx + r * arc.c[k], y = cy + r * arc.s[k];
+		if (!(x >= 1.0f && y >= 1.0f && x < w - 2.0f && y < h - 2.0f))
+			continue;
+		const int xi = static_cast<int>(x), yi = static_cast<int>(y);
+		const float fx = x - xi, fy = y - yi;
+		const int i = yi * w + xi;
+		if (!allowed[std::lround(y) * w + std::lround(x)])
+			continue;
+		const float w00 = (1.0f - fx) * (1.0f - fy), w10 = fx * (1.0f - fy);
+		const float w01 = (1.0f - fx) * fy, w11 = fx * fy;
+		const float ax = w00 * gx[i] + w10 * gx[i + 1] + w01 * gx[i + w] + w11 * gx[i + w + 1];
+		const float ay = w00 * gy[i] + w10 * gy[i + 1] + w01 * gy[i + w] + w11 * gy[i + w + 1];
+		sum += ax * arc.c[k] + ay * arc.s[k];
+		++visible;
+	}
+	return visible * 4 >= kLimbusPoints ? sum / visible : -1e30f;
+}
+
 } // namespace
 
 void EyeObserver::find_pupil(EyeObservation &out) const
 {
 	out.pupil_valid = false;
+	out.pupil_refined = false;
 	const int w = out.roi_width;
 	const RectI &box = preprocessor_.eye_box();
 	const int x0 = int(box.left), x1 = int(box.right), y0 = int(box.top), y1 = int(box.bottom);
@@ -359,6 +401,7 @@ void EyeObserver::find_pupil(EyeObservation &out) const
 			break;
 	}
 	out.pupil = eye_roi_to_image(out, { cx, cy });
+	out.pupil_mean_shift = out.pupil;
 	out.pupil_valid = true;
 }
 
@@ -404,6 +447,9 @@ void EyeObserver::find_edges(EyeObservation &out) const
 		std::copy_n(eroded, bw * bh, allowed);
 	}
 
+	if (config_.limbus_fit)
+		fit_limbus(out, bx, by, bw, bh, allowed);
+
 	// Eq. 9: distance from the centre within [min, max] x the silhouette
 	// height, gradient (dark iris to bright sclera) pointing away from it.
 	std::uint8_t *seeds = eroded;
@@ -427,6 +473,55 @@ void EyeObserver::find_edges(EyeObservation &out) const
 		}
 	}
 	distance_transform(seeds, w, h, edge_distance);
+}
+
+// Coarse grid (steps of r0 / 4 over +-limbus_search r0, three radii), then a
+// fine one (r0 / 12, +-r0 / 4) around the best; gx_, gy_ hold the Canny
+// gradient of the bw x bh sub-image at (bx, by).
+void EyeObserver::fit_limbus(EyeObservation &out, int bx, int by, int bw, int bh,
+			     const std::uint8_t *allowed) const
+{
+	const LimbusArc &arc = kLimbusArc;
+	const auto &lm = preprocessor_.roi_landmarks();
+	const float r0 = config_.limbus_radius_eye_widths * std::hypot(lm[3].x - lm[0].x, lm[3].y - lm[0].y);
+	if (!(r0 >= 1.5f))
+		return;
+	const Point2f start = eye_image_to_roi(out, out.pupil_mean_shift);
+	const float sx = start.x - bx, sy = start.y - by;
+	float best = -1e30f, best_x = sx, best_y = sy, best_r = r0;
+	const int coarse = std::max(1, static_cast<int>(std::lround(config_.limbus_search * 4.0f)));
+	const float coarse_step = r0 / 4.0f;
+	for (int j = -coarse; j <= coarse; ++j)
+		for (int i = -coarse; i <= coarse; ++i)
+			for (int k = -1; k <= 1; ++k) {
+				const float x = sx + i * coarse_step, y = sy + j * coarse_step;
+				const float r = r0 * (1.0f + 0.15f * k);
+				const float score = limbus_score(gx_.data(), gy_.data(), allowed, bw, bh, x, y, r, arc);
+				if (score > best) {
+					best = score;
+					best_x = x;
+					best_y = y;
+					best_r = r;
+				}
+			}
+	if (!(best > 0.0f))
+		return;
+	const float fine_step = r0 / 12.0f;
+	const float cx = best_x, cy = best_y, cr = best_r;
+	for (int j = -3; j <= 3; ++j)
+		for (int i = -3; i <= 3; ++i)
+			for (int k = -1; k <= 1; ++k) {
+				const float x = cx + i * fine_step, y = cy + j * fine_step;
+				const float r = cr + k * 0.05f * r0;
+				const float score = limbus_score(gx_.data(), gy_.data(), allowed, bw, bh, x, y, r, arc);
+				if (score > best) {
+					best = score;
+					best_x = x;
+					best_y = y;
+				}
+			}
+	out.pupil = eye_roi_to_image(out, { best_x + bx, best_y + by });
+	out.pupil_refined = true;
 }
 
 bool EyeObserver::observe(const GrayImageView &image,

@@ -52,6 +52,19 @@ struct EyeObserverConfig {
 	// Keep only edges inside o_eye shrunk by this many px, so the eyelid
 	// contour itself, which also faces away from the centre, is dropped.
 	int edge_mask_erosion = 1;
+	// Limbus fit (our addition, not the paper's; off by default): the
+	// mean-shift centre is pulled away from the lids, which cut the iris
+	// disc. When on, before Eq. 9 the centre is refined by a circle of the
+	// expected iris radius (this share of the corner-to-corner eye width:
+	// the 6 mm iris on the 30.4 mm eye of the mean face) whose mean outward
+	// gradient (dark iris to bright sclera) along the arc inside the eye
+	// mask is largest; centres within limbus_search radii of the mean-shift
+	// centre, radii 0.85-1.15 of the expected one. It moves the pupils-dev
+	// figures far up but makes gazed-eval synthetic worse (jitter, outliers;
+	// docs/EYE_PIPELINE.md), hence off.
+	bool limbus_fit = false;
+	float limbus_radius_eye_widths = 0.197f;
+	float limbus_search = 0.3f;
 };
 
 class EyeObserver {
@@ -74,11 +87,14 @@ public:
 		     EyeSide side, EyeObservation &out) const;
 	void classify(EyeObservation &out) const;	// I_prob over o_eye
 	void find_pupil(EyeObservation &out) const;	// o_sil and mean shift
-	void find_edges(EyeObservation &out) const;	// Canny, Eq. 9, DT
+	void find_edges(EyeObservation &out) const;	// Canny, limbus fit, Eq. 9, DT
 
 	const EyePreprocessor &preprocessor() const { return preprocessor_; }
 
 private:
+	void fit_limbus(EyeObservation &out, int bx, int by, int bw, int bh,
+			const std::uint8_t *allowed) const;
+
 	const ForestModel *model_ = nullptr;
 	EyeObserverConfig config_;
 	IrisFeatureLayout layout_;

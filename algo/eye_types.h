@@ -42,7 +42,10 @@ struct EyeObservation {
 	std::array<Point2f, kMaxIrisEdgePoints> edges{};
 
 	bool pupil_valid = false;
-	Point2f pupil;                    // mean-shift centre, image px
+	Point2f pupil;                    // the pupil centre, image px: the limbus fit's
+					  // when it succeeded, else the mean-shift centre
+	Point2f pupil_mean_shift;         // the mean-shift centre (Eq. 8), image px
+	bool pupil_refined = false;       // pupil is the limbus fit's
 	float eye_height_px = 0.0f;       // eyelid opening, image px
 	float silhouette_height_px = 0.0f; // o_sil's vertical extent, image px
 };

@@ -301,6 +301,44 @@ TEST(EyeObserver, PupilCentreAndEdgesOnSyntheticEyes)
 	EXPECT_GT(double(edges_near) / edges, 0.3);
 }
 
+// The limbus fit (opt-in, EyeObserverConfig::limbus_fit) on the same eyes:
+// its centre is nearer the true pupil than the mean-shift centre it starts
+// from (measured: median 0.0506 vs 0.0599 eye widths, <= 0.05: 50.0 % vs
+// 36.0 %), and it allocates nothing.
+TEST(EyeObserver, LimbusFitImprovesTheCentreOnSyntheticEyes)
+{
+	Shipped &s = shipped();
+	ASSERT_TRUE(s.ok) << s.error;
+	algo::EyeObserverConfig config = s.config;
+	config.limbus_fit = true;
+	algo::EyeObserver observer;
+	std::string error;
+	ASSERT_TRUE(observer.configure(s.model, config, error)) << error;
+	auto obs = std::make_unique<algo::EyeObservation>();
+	const auto eyes = open_eyes(150, 777);
+	std::vector<double> refined, shifted;
+	int moved = 0;
+	for (const auto &eye : eyes) {
+		ASSERT_TRUE(observer.observe(eye.image.view(), eye.landmarks, eye.side, *obs));
+		const iris_training::EyeScore a = iris_training::score_eye(eye, *obs);
+		moved += obs->pupil_refined;
+		obs->pupil = obs->pupil_mean_shift;
+		const iris_training::EyeScore b = iris_training::score_eye(eye, *obs);
+		refined.push_back(a.pupil_found ? a.pupil_error_px / eye.eye_width_px : 1.0);
+		shifted.push_back(b.pupil_found ? b.pupil_error_px / eye.eye_width_px : 1.0);
+	}
+	std::sort(refined.begin(), refined.end());
+	std::sort(shifted.begin(), shifted.end());
+	std::printf("limbus fit on %d of %zu eyes: median error/eye width %.4f (mean shift %.4f)\n", moved,
+		    eyes.size(), refined[refined.size() / 2], shifted[shifted.size() / 2]);
+	EXPECT_GT(moved, 100);
+	EXPECT_LT(refined[refined.size() / 2], 0.95 * shifted[shifted.size() / 2]);
+	gazed::test::AllocationScope scope;
+	for (int i = 0; i < 10; ++i)
+		observer.observe(eyes[i].image.view(), eyes[i].landmarks, eyes[i].side, *obs);
+	EXPECT_EQ(scope.count(), 0u);
+}
+
 // observe() is exactly its steps (guards the noipa work-around in classify()).
 TEST(EyeObserver, ObserveEqualsItsSteps)
 {

@@ -1,4 +1,5 @@
 // gazed-eval pupils DIR [--model FILE] [--plot PNG] [--annotate DIR] [--stages]
+//                       [--limbus-fit]
 //
 // Pupil localisation on photos with hand-marked pupil centres (NNNN.jpg +
 // NNNN.csv: right pupil, then left pupil, "x, y" per line), as the paper's
@@ -6,8 +7,10 @@
 // landmarks by our shape predictor, as the daemon finds them; then per
 // method the BioID error e = max(|p_r - g_r|, |p_l - g_l|) / |g_r - g_l|.
 // An image without a face (or a method that fails) counts as a failure.
-// Methods: the mean of the six eye landmarks (baseline), the mean-shift
-// centre of the observation stage (ours), then any registered through
+// Methods: the mean of the six eye landmarks (baseline), the observation
+// stage's pupil (ours: the mean-shift centre; with --limbus-fit the limbus
+// fit's where it succeeds, and the registered methods get those
+// observations), its mean-shift centre alone, then any registered through
 // tools/eval/pupil_methods.h. The plot is the cumulative error curve of
 // every method. --stages adds per eye (r = right, l = left) where the
 // observation stage stands: ROI scale, o_eye pixels, pixels above tau,
@@ -70,12 +73,22 @@ bool landmark_mean(const PupilContext &c, Point2f out[2])
 	return true;
 }
 
-bool mean_shift(const PupilContext &c, Point2f out[2])
+bool observed_pupil(const PupilContext &c, Point2f out[2])
 {
 	for (int eye = 0; eye < 2; ++eye) {
 		if (!c.eyes[eye] || !c.eyes[eye]->valid || !c.eyes[eye]->pupil_valid)
 			return false;
 		out[eye] = c.eyes[eye]->pupil;
+	}
+	return true;
+}
+
+bool mean_shift(const PupilContext &c, Point2f out[2])
+{
+	for (int eye = 0; eye < 2; ++eye) {
+		if (!c.eyes[eye] || !c.eyes[eye]->valid || !c.eyes[eye]->pupil_valid)
+			return false;
+		out[eye] = c.eyes[eye]->pupil_mean_shift;
 	}
 	return true;
 }
@@ -227,7 +240,7 @@ int run_pupils(int argc, char **argv)
 {
 	std::string dir, model_path = default_iris_model_path(GAZED_SOURCE_DIR), plot_path, annotate_dir;
 	std::string landmark_path = GAZED_DLIB_LANDMARK_MODEL;
-	bool stages = false;
+	bool stages = false, limbus_fit = false;
 	for (int i = 1; i < argc; ++i) {
 		const std::string arg = argv[i];
 		const bool has_value = i + 1 < argc;
@@ -241,6 +254,8 @@ int run_pupils(int argc, char **argv)
 			landmark_path = argv[++i];
 		else if (arg == "--stages")
 			stages = true;
+		else if (arg == "--limbus-fit")
+			limbus_fit = true;
 		else if (!arg.empty() && arg[0] != '-' && dir.empty())
 			dir = arg;
 		else {
@@ -265,6 +280,7 @@ int run_pupils(int argc, char **argv)
 		std::fprintf(stderr, "gazed-eval pupils: %s\n", error.c_str());
 		return 4;
 	}
+	observer_config.limbus_fit = limbus_fit;
 	algo::EyeObserver observer;
 	algo::ShapePredictor predictor;
 	if (!observer.configure(iris_model, observer_config, error) || !predictor.configure(landmark_model, error)) {
@@ -297,7 +313,8 @@ int run_pupils(int argc, char **argv)
 		return 5;
 	}
 
-	std::vector<PupilMethod> methods = { { "landmark mean", landmark_mean }, { "mean shift", mean_shift } };
+	std::vector<PupilMethod> methods = { { "landmark mean", landmark_mean }, { "observation", observed_pupil },
+					     { "mean shift", mean_shift } };
 	for (const PupilMethod &m : extra_methods())
 		methods.push_back(m);
 	std::vector<std::vector<double>> errors(methods.size());
