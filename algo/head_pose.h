@@ -11,7 +11,8 @@
 //   E_lan   = sum_i w_i |proj(R X_i + t) - l_i|^2, px^2. w_i = jaw_weight
 //             (default 0.5) for the 17 jaw-contour points 0-16, which slide
 //             along the silhouette, and 1 for the others.
-//   w1 = 1e-5 * sum_k (beta_k / sigma_k)^2: identity prior, identity solve.
+//   w1 = 10   * sum_k (beta_k / sigma_k)^2: identity prior, identity solve
+//             (the paper's 1e-5 is too weak for real faces, see below).
 //   w2 = 100  * sum_j (delta_j / sigma_j)^2: expression prior, every fit.
 //   w3 = 10   * sum_j ((delta_j - delta_prev_j) / sigma_j)^2: expression
 //             smoothness against the previous frame, tracking only.
@@ -28,7 +29,17 @@
 // identity prior of 100 (the first reading tried) shrinks the identity
 // towards the mean and the focal length absorbs it: median translation error
 // 76 mm, focal 9.9 %; with the identity prior at 1e-5 (w1): 11.7 mm, 1.7 %,
-// and rotation 0.66 deg median.
+// and rotation 0.66 deg median. But 1e-5 only suits faces the modes explain
+// exactly: on a real face (grace_hopper.jpg, docs/POINTER.md) the frontal
+// calibration frames, which do not show depth, let the depth modes absorb
+// 2D residuals and put the nose tip 94-129 mm behind the eyes, and later
+// head turns read with slope 0.25-0.36. At w1 = 10 a 3-sigma coefficient
+// costs 90 px^2 over the whole batch: the nose stays human
+// (test FrontalCalibrationKeepsNoseDepthPlausible) and on
+// gazed-headpose-accuracy (4000 frames, 1 px noise) rotation median / p90
+// goes from 0.73 / 1.90 deg (1e-5) to 0.72 / 1.37, translation 33.9 to
+// 31.9 mm, focal 5.5 %; at 2 px noise 1.12 / 2.60 to 1.02 / 1.88 deg. (At 100
+// the focal error rises, 4.6 % median but 10.7 % max.)
 // Per frame (Eq. 5 as we read it): minimise E_lan + w2 .. w5 terms over
 // rotation (left-multiplied axis-angle increment), translation and the
 // expression coefficients with Levenberg-Marquardt; identity and focal fixed.
@@ -88,7 +99,7 @@ struct HeadPoseConfig {
 	// fixed from the start, focal = focal_px or the image width.
 	int calibration_frames = 20;
 	double jaw_weight = 0.5;        // weight of landmarks 0-16 in E_lan
-	double w_identity = 1e-5;       // w1
+	double w_identity = 10.0;       // w1 (paper: 1e-5), see above
 	double w_expression = 100.0;    // w2
 	double w_expression_smooth = 10.0; // w3
 	double w_rotation_smooth = 1.0; // w4, per deg^2

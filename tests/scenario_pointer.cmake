@@ -22,9 +22,9 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
     set_tests_properties(pointer_scenario_${source} PROPERTIES LABELS scenario
       FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
   endforeach()
-  # Neither the tracker's head pose (yaw and pitch slope 0.36 against the
-  # depth-warped recording: its identity calibration on frontal frames) nor
+  # Neither the tracker's head pose (yaw slope 0.73, pitch 0.85 against the
+  # depth-warped recording, with the identity prior at 10; 0.36 at 1e-5) nor
   # the gaze's pitch follows the recording closely enough (docs/POINTER.md).
-  gazed_known_failing(pointer_scenario_head "validation 3.51 deg / 143 px, jitter 127 px, limit 2 deg / 75 px / 8 px")
+  gazed_known_failing(pointer_scenario_head "validation 3.07 deg / 126 px, jitter 73 px, limit 2 deg / 75 px / 8 px")
   gazed_known_failing(pointer_scenario_gaze "validation 12.25 deg / 479 px, limit 2 deg / 75 px")
 endif()

@@ -279,6 +279,51 @@ TEST(HeadPose, KnownFocalGivesMetricTranslation)
 	EXPECT_LE(percentile(e.focal_percent, 1.0), 1e-9);
 }
 
+// A real face is not in the model's span. Calibrated on frontal frames
+// only (which do not show depth) of a face with per-landmark deviations the
+// modes cannot explain, the identity must keep a human nose: with the prior
+// at 1e-5 the fit pushed the nose tip far behind the eyes to absorb 2D
+// residuals (docs/POINTER.md), and later head turns read far too small.
+TEST(HeadPose, FrontalCalibrationKeepsNoseDepthPlausible)
+{
+	std::mt19937 rng(31);
+	std::normal_distribution<double> deviation(0.0, 2.5);
+	std::uniform_real_distribution<double> unit(-1.0, 1.0);
+	int checked = 0;
+	for (int subject = 0; subject < 4; subject++) {
+		HeadPoseEstimator &estimator = shared_estimator();
+		ASSERT_TRUE(configure(estimator, HeadPoseConfig{}));
+		gazed::algo::ModelShape shape;
+		gazed::algo::face_synthesize(nullptr, nullptr, shape);
+		for (auto &p : shape) {
+			p.x += deviation(rng);
+			p.y += deviation(rng);
+			p.z += deviation(rng);
+		}
+		test::SyntheticCamera camera;
+		for (int f = 0; f < 40 && !estimator.identity_fixed(); f++) {
+			const Eigen::Matrix3d rotation = test::rotation_from_angles(
+				2.0 * unit(rng), 2.0 * unit(rng), 2.0 * unit(rng));
+			const Eigen::Vector3d t(5.0 * unit(rng), 5.0 * unit(rng), 650.0);
+			std::array<gazed::algo::Point2f, gazed::algo::kNumLandmarks> landmarks;
+			ASSERT_TRUE(test::project_shape(shape, rotation, t, camera, &rng, landmarks));
+			HeadPose pose;
+			estimator.update(landmarks.data(), pose);
+		}
+		ASSERT_TRUE(estimator.identity_fixed());
+		gazed::algo::ModelShape fitted;
+		gazed::algo::face_synthesize(estimator.identity().data(), nullptr, fitted);
+		// Pronasale 20-45 mm in front of the eye centres (mean shape: 32).
+		const double nose_z = fitted[30].z;
+		std::printf("[ frontal calibration ] subject %d: nose tip z %.1f mm (truth %.1f), "
+			    "focal %.0f px\n", subject, nose_z, shape[30].z, estimator.focal_px());
+		EXPECT_LT(nose_z, -20.0) << "subject " << subject;
+		EXPECT_GT(nose_z, -45.0) << "subject " << subject;
+		checked++;
+	}
+	EXPECT_EQ(checked, 4);
+}
+
 // Each frame from scratch: a new subject, the mean identity, no calibration.
 void single_frames(double focal_px, unsigned seed, const char *name, double max_median_mm)
 {
