@@ -454,7 +454,7 @@ void EyeObserver::find_edges(EyeObservation &out) const
 	// height, gradient (dark iris to bright sclera) pointing away from it.
 	std::uint8_t *seeds = eroded;
 	std::fill_n(seeds, n, std::uint8_t(0));
-	const Point2f c = eye_image_to_roi(out, out.pupil);
+	const Point2f c = eye_image_to_roi(out, out.pupil_mean_shift);
 	const float sil_h = out.silhouette_height_px * out.roi_scale;
 	const float d_min = config_.edge_min_distance * sil_h, d_max = config_.edge_max_distance * sil_h;
 	for (int y = 0; y < bh; ++y) {

@@ -52,17 +52,17 @@ struct EyeObserverConfig {
 	// Keep only edges inside o_eye shrunk by this many px, so the eyelid
 	// contour itself, which also faces away from the centre, is dropped.
 	int edge_mask_erosion = 1;
-	// Limbus fit (our addition, not the paper's; off by default): the
-	// mean-shift centre is pulled away from the lids, which cut the iris
-	// disc. When on, before Eq. 9 the centre is refined by a circle of the
-	// expected iris radius (this share of the corner-to-corner eye width:
-	// the 6 mm iris on the 30.4 mm eye of the mean face) whose mean outward
-	// gradient (dark iris to bright sclera) along the arc inside the eye
-	// mask is largest; centres within limbus_search radii of the mean-shift
-	// centre, radii 0.85-1.15 of the expected one. It moves the pupils-dev
-	// figures far up but makes gazed-eval synthetic worse (jitter, outliers;
-	// docs/EYE_PIPELINE.md), hence off.
-	bool limbus_fit = false;
+	// Limbus fit (our addition, not the paper's): the mean-shift centre is
+	// pulled away from the lids, which cut the iris disc, so the observed
+	// pupil is refined by a circle of the expected iris radius (this share
+	// of the corner-to-corner eye width: the 6 mm iris on the 30.4 mm eye of
+	// the mean face) whose mean outward gradient (dark iris to bright
+	// sclera) along the arc inside the eye mask is largest; centres within
+	// limbus_search radii of the mean-shift centre, radii 0.85-1.15 of the
+	// expected one. Only pupil changes: Eq. 9 and the gaze tracker keep
+	// pupil_mean_shift, because fed with the refined centre the tracker was
+	// worse on gazed-eval synthetic (docs/EYE_PIPELINE.md, "Limbus fit").
+	bool limbus_fit = true;
 	float limbus_radius_eye_widths = 0.197f;
 	float limbus_search = 0.3f;
 };

@@ -172,6 +172,9 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 		r.open = open[eye];
 		r.forest_open = open[eye];  // process() puts the forest's own here
 		r.closed = open[eye] < config_.closed_threshold;
+		r.observed_pupil_valid = obs[eye] && obs[eye]->valid && obs[eye]->pupil_valid;
+		if (r.observed_pupil_valid)
+			r.observed_pupil = obs[eye]->pupil;
 		if (r.closed && config_.failure_handling)
 			continue;
 		measured[eye] = obs[eye] && gaze_[eye].update(*obs[eye], camera, eyeballs[eye],

@@ -134,7 +134,7 @@ IrisMeasurement measure_iris_radius(const EyeObservation &obs, const CameraIntri
 		return m;
 	}
 	if (obs.pupil_valid)
-		c0 = obs.pupil;
+		c0 = obs.pupil_mean_shift;
 	const double gamma = viewing_angle(eyeball, phi, theta);
 	m.gamma_deg = gamma * 180.0 / M_PI;
 	if (m.gamma_deg > config.max_gamma_deg) {

@@ -49,6 +49,10 @@ struct EyeResult {
 	bool held = false;                     // the previous state, kept on a failure
 	bool outlier = false;                  // the two-eye constraint rejected this frame's estimate
 	Point2f pupil;                         // pupil centre (eyeball centre + 12.5 mm gaze), image px
+	// This frame's observed pupil centre (mean shift refined by the limbus
+	// fit), image px, before the gaze tracker; not held on failures.
+	bool observed_pupil_valid = false;
+	Point2f observed_pupil;
 	std::array<double, 3> gaze{};          // unit vector, camera coordinates
 	double phi = 0.0;                      // rad, head frame (algo/eyeball.h)
 	double theta = 0.0;

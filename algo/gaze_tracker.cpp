@@ -105,7 +105,7 @@ GazeEnergies GazeTracker::energies(const EyeObservation &obs, const CameraIntrin
 	const double r_px = std::max(0.25, config_.energy_unit * eyeball.iris_radius_mm *
 						      camera.focal_px / iris.z);
 	if (obs.pupil_valid) {
-		const double dx = pupil.x - obs.pupil.x, dy = pupil.y - obs.pupil.y;
+		const double dx = pupil.x - obs.pupil_mean_shift.x, dy = pupil.y - obs.pupil_mean_shift.y;
 		e.centre = (dx * dx + dy * dy) / (r_px * r_px);
 	}
 
@@ -172,7 +172,8 @@ bool GazeTracker::update(const EyeObservation &obs, const CameraIntrinsics &came
 	// Where sampling starts: the back-projected mean-shift centre, else (edge
 	// term only, no centre) the previous state or straight ahead.
 	double phi_c = has_state_ ? phi_ : 0.0, theta_c = has_state_ ? theta_ : 0.0;
-	if (obs.pupil_valid && !back_project_iris_centre(camera, eyeball, obs.pupil, phi_c, theta_c))
+	if (obs.pupil_valid &&
+	    !back_project_iris_centre(camera, eyeball, obs.pupil_mean_shift, phi_c, theta_c))
 		return false;
 	out.observed_phi = phi_c;
 	out.observed_theta = theta_c;

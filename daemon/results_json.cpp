@@ -92,6 +92,9 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 					 e.valid ? "true" : "false", e.held ? "true" : "false",
 					 e.outlier ? "true" : "false", finite(e.forest_open),
 					 finite(e.ear_ratio));
+				if (e.observed_pupil_valid)
+					line.add(",\"observed_pupil\":[%.2f,%.2f]",
+						 finite(e.observed_pupil.x), finite(e.observed_pupil.y));
 				if (e.valid)
 					line.add(",\"pupil\":[%.2f,%.2f],\"gaze\":[%.4f,%.4f,%.4f]",
 						 finite(e.pupil.x), finite(e.pupil.y), finite(e.gaze[0]),

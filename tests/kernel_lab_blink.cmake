@@ -20,16 +20,13 @@ if(GAZED_WITH_GPIOD AND GAZED_WITH_HIDG AND GAZED_WITH_UHID AND GAZED_WITH_HIDAP
     RESOURCE_LOCK gazed_kernel_lab
     ENVIRONMENT "GAZED_LAB_TEST_TIMEOUT=600;GAZED_LAB_TIMEOUT=720")
   add_dependencies(gazed-gpio-sim-check gazed-make-sequence)
-  # The script runs gazed with [tracker] detector_upsample = 0 (TCG is
-  # slow), and on this sequence the landmarks then follow the lids less
-  # (EAR / open baseline median 0.76 on the closed frames, 0.64 with the
-  # default upsampling): run on the host, the deliberate blink is not
-  # detected (0 gestures), while with the default detector the same
-  # sequence gives exactly the one blink (docs/BLINK_SWITCH.md). The
-  # wiring itself passed with a wink: gazed_blink_check.sh host BUILD_DIR
-  # ... wink_right (before the EAR fusion; not rerun).
+  # With the EAR fusion and the default detector upsampling the deliberate
+  # blink is seen (a hand run on a loaded host: exactly 1 gesture, the
+  # pulse rose 4.8 ms after frame 77's processing), but the check failed on
+  # the pulse width under TCG: 134.5 ms on the line for press_ms 100
+  # (gazed's own figure 108.6 ms; the check allows 15 ms plus sampling).
   gazed_known_failing(kernel_lab_blink
-    "with detector_upsample = 0 the deliberate blink is not seen (host run: 0 gestures)")
+    "under TCG on a loaded host the pulse measured 134.5 ms for press_ms 100 (blink detected, 1 gesture)")
 else()
   message(STATUS "gazed: gpiod, a HID backend or gazed-make-sequence missing: kernel_lab_blink not registered")
 endif()

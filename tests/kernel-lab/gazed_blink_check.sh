@@ -87,8 +87,8 @@ grep -q open "$out/joystick.txt" 2>/dev/null || fail "the reader found no host-s
 {
 	echo "[camera]"
 	echo "source = \"replay:$seq\""
-	echo "[tracker]"
-	echo "detector_upsample = 0    # the sequence's face is large; TCG is slow"
+	# [tracker] detector_upsample stays at its default, slow as it is under TCG:
+	# with 0 the landmarks follow the lids less (docs/BLINK_SWITCH.md).
 	echo "[eyes]"
 	echo "enabled = true"
 	[ -z "$model" ] || echo "eye_close_model = \"$model\""

@@ -137,6 +137,7 @@ inline void make_observation(const GazeScene &scene, algo::EyeSide side, double 
 	obs.pupil_valid = true;
 	obs.pupil = { static_cast<float>(pupil.x + noise.pupil_sd_px * gaussian(rng)),
 		      static_cast<float>(pupil.y + noise.pupil_sd_px * gaussian(rng)) };
+	obs.pupil_mean_shift = obs.pupil;  // what the gaze tracker reads
 	obs.eye_height_px = static_cast<float>(2.0 * lid_b);
 }
 

@@ -301,7 +301,7 @@ TEST(EyeObserver, PupilCentreAndEdgesOnSyntheticEyes)
 	EXPECT_GT(double(edges_near) / edges, 0.3);
 }
 
-// The limbus fit (opt-in, EyeObserverConfig::limbus_fit) on the same eyes:
+// The limbus fit (EyeObserverConfig::limbus_fit, on by default) on the same eyes:
 // its centre is nearer the true pupil than the mean-shift centre it starts
 // from (measured: median 0.0506 vs 0.0599 eye widths, <= 0.05: 50.0 % vs
 // 36.0 %), and it allocates nothing.

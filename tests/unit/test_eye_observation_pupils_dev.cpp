@@ -1,8 +1,8 @@
 // Regression on the real pupils-dev photos (../shared/data, read in place;
 // skipped where absent): gazed-eval pupils with the shipped model must keep
 // its share of images with e <= 0.05 and 0.10 above a floor a little below
-// what was measured (docs/EYE_PIPELINE.md). It does not yet beat the
-// landmark-mean baseline at 0.05 (36.4%), so that is not asserted.
+// what was measured (63.6% and 79.5%, docs/EYE_PIPELINE.md), and beat the
+// landmark-mean baseline at 0.05 (36.4%).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -16,8 +16,8 @@ namespace {
 // Measured: see docs/EYE_PIPELINE.md (set a few points below).
 // Measured 31.8% and 77.3% with models/iris.gzforest (layout 2: small eyes
 // upsampled; 12 trees, 5000 training eyes); one image is 2.3 points.
-constexpr double kFloorWithin005 = 29.0;
-constexpr double kFloorWithin010 = 72.0;
+constexpr double kFloorWithin005 = 59.0;
+constexpr double kFloorWithin010 = 75.0;
 
 bool parse_line(const std::string &out, const std::string &prefix, double shares[3])
 {
@@ -48,6 +48,7 @@ TEST(PupilsDev, MeanShiftCentreKeepsItsAccuracy)
 		    baseline[0], baseline[1]);
 	EXPECT_GE(ours[0], kFloorWithin005);
 	EXPECT_GE(ours[1], kFloorWithin010);
+	EXPECT_GT(ours[0], baseline[0]);
 }
 
 } // namespace

@@ -220,6 +220,7 @@ TEST(GazeFailure, ResultsCarryEyesAndGaze)
 	EXPECT_NEAR(j["eyes"]["right"]["open"].get<double>(), 0.9, 1e-3);
 	EXPECT_TRUE(j["eyes"]["right"]["valid"].get<bool>());
 	EXPECT_EQ(j["eyes"]["right"]["pupil"].size(), 2u);
+	EXPECT_EQ(j["eyes"]["right"]["observed_pupil"].size(), 2u);
 	// The left eye closed in the first frame: nothing to hold.
 	EXPECT_FALSE(j["eyes"]["left"]["valid"].get<bool>());
 	EXPECT_FALSE(j["eyes"]["left"].contains("gaze"));

@@ -1,5 +1,5 @@
 // gazed-eval pupils DIR [--model FILE] [--plot PNG] [--annotate DIR] [--stages]
-//                       [--limbus-fit]
+//                       [--no-limbus-fit]
 //
 // Pupil localisation on photos with hand-marked pupil centres (NNNN.jpg +
 // NNNN.csv: right pupil, then left pupil, "x, y" per line), as the paper's
@@ -8,9 +8,9 @@
 // method the BioID error e = max(|p_r - g_r|, |p_l - g_l|) / |g_r - g_l|.
 // An image without a face (or a method that fails) counts as a failure.
 // Methods: the mean of the six eye landmarks (baseline), the observation
-// stage's pupil (ours: the mean-shift centre; with --limbus-fit the limbus
-// fit's where it succeeds, and the registered methods get those
-// observations), its mean-shift centre alone, then any registered through
+// stage's pupil (ours: the limbus fit's where it succeeds, else the
+// mean-shift centre; --no-limbus-fit: the mean-shift centre), its
+// mean-shift centre alone, then any registered through
 // tools/eval/pupil_methods.h. The plot is the cumulative error curve of
 // every method. --stages adds per eye (r = right, l = left) where the
 // observation stage stands: ROI scale, o_eye pixels, pixels above tau,
@@ -240,7 +240,7 @@ int run_pupils(int argc, char **argv)
 {
 	std::string dir, model_path = default_iris_model_path(GAZED_SOURCE_DIR), plot_path, annotate_dir;
 	std::string landmark_path = GAZED_DLIB_LANDMARK_MODEL;
-	bool stages = false, limbus_fit = false;
+	bool stages = false, limbus_fit = true;
 	for (int i = 1; i < argc; ++i) {
 		const std::string arg = argv[i];
 		const bool has_value = i + 1 < argc;
@@ -254,8 +254,8 @@ int run_pupils(int argc, char **argv)
 			landmark_path = argv[++i];
 		else if (arg == "--stages")
 			stages = true;
-		else if (arg == "--limbus-fit")
-			limbus_fit = true;
+		else if (arg == "--no-limbus-fit")
+			limbus_fit = false;
 		else if (!arg.empty() && arg[0] != '-' && dir.empty())
 			dir = arg;
 		else {
@@ -265,7 +265,7 @@ int run_pupils(int argc, char **argv)
 	}
 	if (dir.empty()) {
 		std::fprintf(stderr, "usage: gazed-eval pupils DIR [--model FILE] [--plot PNG] "
-				     "[--annotate DIR] [--landmarks FILE]\n");
+				     "[--annotate DIR] [--landmarks FILE] [--stages] [--no-limbus-fit]\n");
 		return 2;
 	}
 	std::string error;
