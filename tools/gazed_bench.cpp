@@ -4,7 +4,8 @@
 // per-stage timing and every heap allocation of the loop's thread counted
 // (tracked frames are the steady state), and dlib's own
 // shape_predictor on the same frames and boxes in the same process, so the
-// ratio compares like with like. Last line:
+// ratio compares like with like; likewise the observation stage per eye with
+// and without the limbus fit. Last line:
 //   bench: N frames, landmarks X ms/frame, dlib Y ms/frame, ratio R,
 //          total Z ms/frame, allocations/frame A
 #include <algorithm>
@@ -23,6 +24,7 @@
 #include "daemon/landmark_model.h"
 #include "daemon/results_json.h"
 #include "tests/support/alloc_counter.h"
+#include "tools/eye_observer_bench.h"
 
 using namespace gazed;
 
@@ -133,6 +135,7 @@ int main(int argc, char **argv)
 	std::uint64_t processed = 0, tracked = 0, tracked_allocations = 0, all_allocations = 0;
 	std::uint64_t eye_frames = 0;	// frames the eye stage worked on (a face and a head pose)
 	std::vector<std::pair<std::size_t, algo::RectI>> boxes;
+	std::vector<EyeBenchInput> eye_inputs;
 	algo::FrameResult result;
 	char line[daemon::kResultLineCapacity];
 
@@ -168,6 +171,16 @@ int main(int argc, char **argv)
 			}
 			if (result.face && r == 0)
 				boxes.emplace_back(i, result.face_box);
+			if (result.face && result.head.valid && r == 0) {
+				for (int eye = 0; eye < 2; ++eye) {
+					EyeBenchInput in;
+					in.image = frames[i].view();
+					in.side = eye == algo::kEyeRight ? algo::EyeSide::Right : algo::EyeSide::Left;
+					std::copy_n(result.landmarks.begin() + (eye == algo::kEyeRight ? 36 : 42),
+						    algo::kEyeLandmarkCount, in.landmarks.begin());
+					eye_inputs.push_back(in);
+				}
+			}
 		}
 	}
 
@@ -217,6 +230,30 @@ int main(int argc, char **argv)
 			    (unsigned long long)eye_frames);
 	else
 		std::printf("stage eyes: off (%s)\n", eyes_off.c_str());
+	if (processor.eye_stage() && !eye_inputs.empty()) {
+		// The limbus fit's cost: the same eyes observed with and without it,
+		// alternating by eye within each run.
+		algo::EyeObserverConfig with = eye_models->observer, without = eye_models->observer;
+		with.limbus_fit = true;
+		without.limbus_fit = false;
+		algo::EyeObserver on, off;
+		std::string why;
+		if (on.configure(eye_models->iris, with, why) && off.configure(eye_models->iris, without, why)) {
+			EyeBenchTimes a{}, b{};
+			for (int k = 0; k < 3; ++k) {
+				const EyeBenchTimes x = bench_eye_observer(off, eye_inputs, 3);
+				const EyeBenchTimes y = bench_eye_observer(on, eye_inputs, 3);
+				if (k == 0 || y.total_us < a.total_us)
+					a = y;
+				if (k == 0 || x.total_us < b.total_us)
+					b = x;
+			}
+			std::printf("observation per eye: %.1f us with the limbus fit, %.1f us without "
+				    "(ratio %.3f; edges step %.1f / %.1f us; %d eyes)\n",
+				    a.total_us, b.total_us, b.total_us > 0 ? a.total_us / b.total_us : 0.0,
+				    a.edges_us, b.edges_us, a.eyes);
+		}
+	}
 	std::printf("stage result json: %.3f ms/frame\n", sums.format / n * 1e-6);
 	std::printf("tracked frames: %llu of %llu, allocations in them %llu; in all frames %llu "
 		    "(acquisition allocates)\n",
