@@ -61,17 +61,24 @@ bool json_landmarks(const std::string &line, std::vector<std::array<double, 2>> 
 	return true;
 }
 
+// gazed-make-sequence's path; the test is skipped (exit 77) when the photo,
+// the dlib model or the tool is missing.
+std::string sequence_tool_or_skip()
+{
+	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
+	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool) ||
+	    !std::filesystem::exists(GAZED_DLIB_LANDMARK_MODEL)) {
+		std::printf("skipped: %s, the dlib model or %s missing\n", kPhoto, tool.c_str());
+		std::exit(77);
+	}
+	return tool;
+}
+
 } // namespace
 
 TEST(EyeSynthSequence, TruthMatchesRecording)
 {
-	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
-	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool) ||
-	    !std::filesystem::exists(GAZED_DLIB_LANDMARK_MODEL))
-	{
-		std::printf("skipped: %s, the dlib model or %s missing\n", kPhoto, tool.c_str());
-		std::exit(77);
-	}
+	const std::string tool = sequence_tool_or_skip();
 	const std::string dir = std::string(GAZED_BINARY_DIR) + "/test_eyesynth_sequence";
 	std::filesystem::create_directories(dir);
 	const std::string out = dir + "/seq.gzrec", truth = dir + "/seq.truth.jsonl";
@@ -161,13 +168,7 @@ TEST(EyeSynthSequence, TruthMatchesRecording)
 // rendered pupils stay where the truth puts them while the head turns.
 TEST(EyeSynthSequence, DepthWarpHasParallax)
 {
-	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
-	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool) ||
-	    !std::filesystem::exists(GAZED_DLIB_LANDMARK_MODEL))
-	{
-		std::printf("skipped: %s, the dlib model or %s missing\n", kPhoto, tool.c_str());
-		std::exit(77);
-	}
+	const std::string tool = sequence_tool_or_skip();
 	const std::string dir = std::string(GAZED_BINARY_DIR) + "/test_eyesynth_sequence";
 	std::filesystem::create_directories(dir);
 	double shift[2] = {};
