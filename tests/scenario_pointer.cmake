@@ -26,5 +26,5 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   # depth-warped recording, with the identity prior at 10; 0.36 at 1e-5) nor
   # the gaze's pitch follows the recording closely enough (docs/POINTER.md).
   gazed_known_failing(pointer_scenario_head "validation 3.07 deg / 126 px, jitter 73 px, limit 2 deg / 75 px / 8 px")
-  gazed_known_failing(pointer_scenario_gaze "validation 12.25 deg / 479 px, limit 2 deg / 75 px")
+  gazed_known_failing(pointer_scenario_gaze "validation 9.72 deg / 392 px, jitter 352 px, limit 2 deg / 75 px / 8 px")
 endif()
