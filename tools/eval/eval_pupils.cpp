@@ -73,24 +73,25 @@ bool landmark_mean(const PupilContext &c, Point2f out[2])
 	return true;
 }
 
-bool observed_pupil(const PupilContext &c, Point2f out[2])
+// One of the observation's two centres of both eyes; false when an eye has none.
+bool observation_centre(const PupilContext &c, Point2f algo::EyeObservation::*centre, Point2f out[2])
 {
 	for (int eye = 0; eye < 2; ++eye) {
 		if (!c.eyes[eye] || !c.eyes[eye]->valid || !c.eyes[eye]->pupil_valid)
 			return false;
-		out[eye] = c.eyes[eye]->pupil;
+		out[eye] = c.eyes[eye]->*centre;
 	}
 	return true;
 }
 
+bool observed_pupil(const PupilContext &c, Point2f out[2])
+{
+	return observation_centre(c, &algo::EyeObservation::pupil, out);
+}
+
 bool mean_shift(const PupilContext &c, Point2f out[2])
 {
-	for (int eye = 0; eye < 2; ++eye) {
-		if (!c.eyes[eye] || !c.eyes[eye]->valid || !c.eyes[eye]->pupil_valid)
-			return false;
-		out[eye] = c.eyes[eye]->pupil_mean_shift;
-	}
-	return true;
+	return observation_centre(c, &algo::EyeObservation::pupil_mean_shift, out);
 }
 
 struct Truth {
