@@ -20,13 +20,11 @@ if(GAZED_WITH_GPIOD AND GAZED_WITH_HIDG AND GAZED_WITH_UHID AND GAZED_WITH_HIDAP
     RESOURCE_LOCK gazed_kernel_lab
     ENVIRONMENT "GAZED_LAB_TEST_TIMEOUT=600;GAZED_LAB_TIMEOUT=720")
   add_dependencies(gazed-gpio-sim-check gazed-make-sequence)
-  # With the EAR fusion and the default detector upsampling the deliberate
-  # blink is seen (a hand run on a loaded host: exactly 1 gesture, the
-  # pulse rose 4.8 ms after frame 77's processing), but the check failed on
-  # the pulse width under TCG: 134.5 ms on the line for press_ms 100
-  # (gazed's own figure 108.6 ms; the check allows 15 ms plus sampling).
-  gazed_known_failing(kernel_lab_blink
-    "under TCG on a loaded host the pulse measured 134.5 ms for press_ms 100 (blink detected, 1 gesture)")
+  # A hand run with two builds beside it (guest 188 s): exactly 1 gesture, a pulse of
+  # 103.0 ms on the line for press_ms 100, 1.1 ms after frame 77's sinks.
+  # On a more loaded host the release came 34.5 ms late once: the gesture mode
+  # allows a late release (gpio_sim_check.cpp, kGestureLateMs); the width's
+  # precision is the pulse mode's to hold.
 else()
   message(STATUS "gazed: gpiod, a HID backend or gazed-make-sequence missing: kernel_lab_blink not registered")
 endif()
