@@ -323,8 +323,11 @@ int run_daemon(const Config &initial_config, RunSummary &summary,
 		       camera->height(), camera->frame_rate());
 
 	auto processor = std::make_unique<FrameProcessor>();
-	if (!processor->configure(processor_config(config), model, camera->width(), camera->height(),
-				  error)) {
+	FrameProcessorConfig processing = processor_config(config);
+	// Only a replay run as fast as possible waits for the verifier (results
+	// that depend on the frames alone); frames that come in time do not.
+	processing.verify_waits = !camera->live() && !config.camera_config.realtime;
+	if (!processor->configure(processing, model, camera->width(), camera->height(), error)) {
 		GAZED_LOG_ERROR("%s", error.c_str());
 		return kExitConfig;
 	}
@@ -565,6 +568,11 @@ int run_daemon(const Config &initial_config, RunSummary &summary,
 		if (exit_code == kExitOk)
 			exit_code = kExitOutput;
 	}
+	const VerifyStats &verified = processor->verify_stats();
+	GAZED_LOG_INFO("face verifier (%s): %llu detections, %llu applied, %llu late, %llu waited for",
+		       processing.verify_waits ? "waits" : "never waits",
+		       (unsigned long long)verified.submitted, (unsigned long long)verified.applied,
+		       (unsigned long long)verified.late, (unsigned long long)verified.waited);
 	summary.skipped_frames = camera->skipped_frames();
 	summary.acquisitions = processor->tracker().acquisitions();
 	summary.losses = processor->tracker().losses();

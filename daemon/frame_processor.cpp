@@ -55,6 +55,12 @@ void FaceVerifier::submit(std::uint64_t frame, const algo::GrayImageView &image)
 	wake_.notify_one();
 }
 
+bool FaceVerifier::done()
+{
+	std::lock_guard<std::mutex> lock(mutex_);
+	return job_done_;
+}
+
 int FaceVerifier::collect(algo::RectI *faces, int capacity)
 {
 	std::unique_lock<std::mutex> lock(mutex_);
@@ -93,6 +99,7 @@ bool FrameProcessor::configure(const FrameProcessorConfig &config,
 	config_ = config;
 	width_ = width;
 	height_ = height;
+	verify_stats_ = VerifyStats{};
 	eyes_.reset();
 	detector_ = std::make_unique<algo::DlibFaceDetector>(config.detector_upsample);
 	tracker_ = std::make_unique<algo::Tracker>();
@@ -126,15 +133,23 @@ void FrameProcessor::process(const algo::GrayImageView &image, std::uint64_t fra
 {
 	const std::uint64_t interval = static_cast<std::uint64_t>(config_.verify_interval);
 	if (interval > 0 && verifier_.pending() && frame >= verifier_.pending_frame() + interval) {
-		const std::uint64_t detected_frame = verifier_.pending_frame();
-		const int count = verifier_.collect(verified_.data(), FaceVerifier::kMaxFaces);
-		tracker_->verify(detected_frame, verified_.data(), count);
+		const bool done = verifier_.done();
+		if (done || config_.verify_waits) {
+			const std::uint64_t detected_frame = verifier_.pending_frame();
+			verify_stats_.waited += !done;
+			verify_stats_.late += frame > detected_frame + interval;
+			++verify_stats_.applied;
+			const int count = verifier_.collect(verified_.data(), FaceVerifier::kMaxFaces);
+			tracker_->verify(detected_frame, verified_.data(), count);
+		}
 	}
 	tracker_->process(image, frame, t_ns, sequence, out);
 	if (eyes_)
 		eyes_->process(image, tracker_->head_pose(), out);
-	if (interval > 0 && !verifier_.pending() && out.state == algo::TrackState::Tracked)
+	if (interval > 0 && !verifier_.pending() && out.state == algo::TrackState::Tracked) {
 		verifier_.submit(frame, image);
+		++verify_stats_.submitted;
+	}
 }
 
 } // namespace gazed::daemon

@@ -4,11 +4,14 @@
 // verify_interval frames later. The loop thread allocates nothing once a face
 // is tracked; the verifier thread allocates (dlib's detector does).
 //
-// Determinism: frame k's verification is always applied before frame
-// k + verify_interval is processed; if the detector is not done by then the
-// loop waits for it. The results depend on the frames alone, never on
-// timing. On a slow board a detection that takes longer than verify_interval
-// frames stalls the loop: raise tracker.verify_interval there.
+// Determinism or latency (FrameProcessorConfig::verify_waits): a replay run
+// as fast as possible waits at frame k + verify_interval for frame k's
+// detection, so its results depend on the frames alone, never on timing. A
+// live camera (or a paced replay) never waits: a detection not done by then
+// is applied at the first frame after it is, from the tracker's history of
+// that frame, because a stall of a whole detection (seen: 87-292 ms on a
+// loaded 2-core host, far more on a small board) would delay a blink
+// switch's output by as much.
 #pragma once
 
 #include <array>
@@ -32,6 +35,15 @@ struct FrameProcessorConfig {
 	algo::TrackerConfig tracker;
 	int detector_upsample = 1;
 	int verify_interval = 15;       // frames; 0: no verification
+	bool verify_waits = true;       // false: never block the loop on the verifier
+};
+
+// How the verifications went (counted since configure()).
+struct VerifyStats {
+	std::uint64_t submitted = 0;
+	std::uint64_t applied = 0;
+	std::uint64_t late = 0;         // applied after frame k + verify_interval
+	std::uint64_t waited = 0;       // the loop blocked for the detection (verify_waits)
 };
 
 class FaceVerifier {
@@ -46,6 +58,8 @@ public:
 	std::uint64_t pending_frame() const { return job_frame_; }
 	// Copies the frame into the verifier's buffer and starts a detection.
 	void submit(std::uint64_t frame, const algo::GrayImageView &image);
+	// Whether the submitted detection has finished.
+	bool done();
 	// Waits for the submitted detection; returns the number of faces.
 	int collect(algo::RectI *faces, int capacity);
 
@@ -86,6 +100,7 @@ public:
 	algo::Tracker &tracker() { return *tracker_; }
 	const algo::Tracker &tracker() const { return *tracker_; }
 	algo::EyeStage *eye_stage() { return eyes_.get(); }
+	const VerifyStats &verify_stats() const { return verify_stats_; }
 
 private:
 	FrameProcessorConfig config_;
@@ -96,6 +111,7 @@ private:
 	std::unique_ptr<algo::Tracker> tracker_;
 	FaceVerifier verifier_;
 	std::array<algo::RectI, FaceVerifier::kMaxFaces> verified_{};
+	VerifyStats verify_stats_;
 };
 
 } // namespace gazed::daemon

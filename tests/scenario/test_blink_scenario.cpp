@@ -133,7 +133,7 @@ struct GazedRun {
 };
 
 GazedRun run_gazed(const std::string &name, const std::string &recording, const std::string &blink_keys,
-	      const std::string &pulse_field)
+	      const std::string &pulse_field, const std::string &gazed_args = "")
 {
 	GazedRun run;
 	const std::string base = dir() + "/" + name;
@@ -144,7 +144,7 @@ GazedRun run_gazed(const std::string &name, const std::string &recording, const 
 			      << pulse << "\"\npulse_field = \"" << pulse_field
 			      << "\"\npulse_width_ms = 20\npulse_min_interval_ms = 0\n";
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + config +
-				" --camera replay:" + recording + " --results " + results + " > " + log +
+				" --camera replay:" + recording + " " + gazed_args + " --results " + results + " > " + log +
 				" 2>&1";
 	const int rc = std::system(cmd.c_str());
 	run.exit_code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
@@ -306,9 +306,14 @@ TEST(BlinkScenario, WinksAndDoubleBlinksToldApart)
 }
 
 // The real daemon's output latency on whatever gestures it detects in the
-// gestures sequence (pulse on "gesture.any"): each GPIO edge (sim: line,
-// CLOCK_MONOTONIC) at most 5 ms after the completing frame's result; the
-// time from the frame's arrival (its processing included) is printed.
+// gestures sequence (pulse on "gesture.any"), replayed at its frame rate as a
+// camera delivers it (--realtime: the loop never waits for the face
+// verifier, as with a live camera): each GPIO edge (sim: line,
+// CLOCK_MONOTONIC) at most 5 ms after the completing frame's result, and at
+// most one frame period plus 5 ms after that frame arrived (issue 5). Which
+// gestures a paced run detects can vary between runs (the verifier's boxes
+// land on other frames); the other blink tests replay as fast as possible
+// and are deterministic.
 TEST(BlinkScenario, GestureToGpioEdgeLatency)
 {
 	skip_unless_ready();
@@ -316,7 +321,8 @@ TEST(BlinkScenario, GestureToGpioEdgeLatency)
 		"gestures", "fixate x=0 y=0 z=0 dur=1.2; wink left dur=0.6; fixate dur=1.2; "
 			    "wink right dur=0.6; fixate dur=1.2; double_blink dur=0.15 gap=0.12; "
 			    "fixate dur=1.2; blink dur=0.6; fixate dur=1.2");
-	const GazedRun run = run_gazed("latency", rec, "wink = true\ndouble_blink = true\n", "gesture.any");
+	const GazedRun run =
+		run_gazed("latency", rec, "wink = true\ndouble_blink = true\n", "gesture.any", "--realtime");
 	ASSERT_EQ(run.exit_code, 0);
 	ASSERT_FALSE(run.fired.empty()) << "no gesture detected: nothing to measure";
 	ASSERT_EQ(run.rises.size(), run.fired.size()) << "one pulse per gesture";
@@ -329,5 +335,6 @@ TEST(BlinkScenario, GestureToGpioEdgeLatency)
 			    run.fired[i].gesture.c_str(), after_result, after_arrival);
 		EXPECT_GE(after_result, 0.0);
 		EXPECT_LE(after_result, 5.0);
+		EXPECT_LE(after_arrival, 1000.0 / 30.0 + 5.0) << run.fired[i].gesture;
 	}
 }
