@@ -37,9 +37,19 @@ std::int64_t now_ns()
 	return std::int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
+// Stage times: wall time by default; with --thread-cpu the loop thread's CPU
+// time, what a stage costs on one core however loaded the machine is.
 class Clock final : public algo::StageClock {
 public:
-	std::int64_t now_ns() override { return ::now_ns(); }
+	bool thread_cpu = false;
+	std::int64_t now_ns() override
+	{
+		if (!thread_cpu)
+			return ::now_ns();
+		timespec ts;
+		clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+		return std::int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+	}
 };
 
 // dlib's generic image interface over our grey view, so dlib reads the very
@@ -67,6 +77,7 @@ int main(int argc, char **argv)
 	std::size_t max_frames = 300;
 	std::string models_dir;
 	int repeat = 1;
+	bool thread_cpu = false;
 	for (int i = 1; i < argc; ++i) {
 		const std::string arg = argv[i];
 		if (arg == "--input" && i + 1 < argc)
@@ -77,13 +88,15 @@ int main(int argc, char **argv)
 			models_dir = argv[++i];
 		else if (arg == "--repeat" && i + 1 < argc)
 			repeat = std::max(1, std::atoi(argv[++i]));
+		else if (arg == "--thread-cpu")
+			thread_cpu = true;
 		else {
-			std::fprintf(stderr, "usage: gazed-bench --input PATH [--frames N] [--repeat R] [--models-dir DIR]\n");
+			std::fprintf(stderr, "usage: gazed-bench --input PATH [--frames N] [--repeat R] [--models-dir DIR] [--thread-cpu]\n");
 			return 2;
 		}
 	}
 	if (input.empty()) {
-		std::fprintf(stderr, "usage: gazed-bench --input PATH [--frames N] [--repeat R] [--models-dir DIR]\n");
+		std::fprintf(stderr, "usage: gazed-bench --input PATH [--frames N] [--repeat R] [--models-dir DIR] [--thread-cpu]\n");
 		return 2;
 	}
 	const std::string spec = input.find(':') == std::string::npos ? "replay:" + input : input;
@@ -112,6 +125,7 @@ int main(int argc, char **argv)
 	}
 	algo::Tracker &tracker = processor.tracker();
 	Clock clock;
+	clock.thread_cpu = thread_cpu;
 	tracker.set_clock(&clock);
 	// The eye stage with the shipped models, as the daemon runs it.
 	daemon::EyesConfig eyes_config;
@@ -215,6 +229,7 @@ int main(int argc, char **argv)
 	const double n = double(processed);
 	std::printf("input: %s, %zu frames x %d, %dx%d\n", input.c_str(), frames.size(), repeat,
 		    frames[0].width, frames[0].height);
+	std::printf("stage times: %s\n", thread_cpu ? "the loop thread's CPU time" : "wall time");
 	std::printf("stage detect: %.3f ms/frame (in the loop only while no face is tracked; %llu "
 		    "acquisitions; verification runs on its own thread: %llu confirmed, %llu rejected)\n",
 		    sums.detect / n * 1e-6, (unsigned long long)tracker.acquisitions(),
