@@ -103,6 +103,9 @@ public:
 
 	bool configured() const { return configured_; }
 	const IrisCalibrator &calibrator() const { return calibrator_; }
+	// A known iris radius instead of calibrating (tools: the truth of a
+	// synthetic subject); reset_calibration() forgets it.
+	void set_iris_radius(double radius_mm) { calibrator_.set_radius(radius_mm); }
 	const GazeTracker &tracker(int eye) const { return gaze_[eye]; }
 	const EyeObservation &observation(int eye) const { return obs_[eye]; }
 	// This frame's closed-decision inputs of an eye (process() only).

@@ -268,6 +268,12 @@ void IrisCalibrator::add_frame(const IrisMeasurement &right, const IrisMeasureme
 		finish();
 }
 
+void IrisCalibrator::set_radius(double radius_mm)
+{
+	radius_ = std::clamp(radius_mm, kMinIrisRadiusMm, kMaxIrisRadiusMm);
+	done_ = true;
+}
+
 void IrisCalibrator::finish()
 {
 	std::array<double, kMaxSamples> sorted = samples_;

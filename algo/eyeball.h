@@ -143,6 +143,10 @@ public:
 	// counts when at least one measurement is valid. Ignored once done.
 	void add_frame(const IrisMeasurement &right, const IrisMeasurement &left);
 
+	// A known radius in place of the measurement (gazed-eval synthetic's
+	// --oracle-radius): done at once, clamped as a measured one would be.
+	void set_radius(double radius_mm);
+
 	bool done() const { return done_; }
 	int frames_used() const { return frames_; }
 	// The calibrated radius once done, the population value before.

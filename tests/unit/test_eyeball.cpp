@@ -147,3 +147,22 @@ TEST(Eyeball, CalibratorUsesThePopulationRadiusUntilDone)
 	ASSERT_TRUE(calibrator.done());
 	EXPECT_NEAR(calibrator.iris_radius_mm(), 5.0, 1e-9);
 }
+
+TEST(Eyeball, AKnownRadiusReplacesTheCalibration)
+{
+	IrisCalibrator calibrator;
+	calibrator.configure(IrisCalibrationConfig{});
+	calibrator.set_radius(5.7);
+	ASSERT_TRUE(calibrator.done());
+	EXPECT_NEAR(calibrator.iris_radius_mm(), 5.7, 1e-9);
+	IrisMeasurement m;
+	m.valid = true;
+	m.radius_mm = 7.0;
+	calibrator.add_frame(m, m);          // done: ignored
+	EXPECT_NEAR(calibrator.iris_radius_mm(), 5.7, 1e-9);
+	calibrator.set_radius(20.0);         // clamped as a measured radius
+	EXPECT_EQ(calibrator.iris_radius_mm(), kMaxIrisRadiusMm);
+	calibrator.reset();
+	EXPECT_FALSE(calibrator.done());
+	EXPECT_EQ(calibrator.iris_radius_mm(), kPopulationIrisRadiusMm);
+}

@@ -1,9 +1,22 @@
 // gazed-eval synthetic [--sequences N] [--frames N] [--seed S] [--models-dir DIR]
 //                      [--focal PX] [--oracle-iris] [--no-failure-handling]
-//                      [--centre-only] [--edge-only]
-// --oracle-iris replaces the iris classifier's probability map by the
-// renderer's true iris labels (everything else of the observation stage runs
-// as is): the gaze stage measured apart from the classifier.
+//                      [--centre-only] [--edge-only] [--oracle-landmarks]
+//                      [--oracle-pupil] [--oracle-radius]
+// Oracles, each replacing one estimate by the renderer's truth so that its
+// share of the error can be measured (any combination):
+//   --oracle-iris       the iris classifier's probability map -> the true iris
+//                       labels (everything else of the observation stage runs
+//                       as is): the gaze stage measured apart from the
+//                       classifier;
+//   --oracle-landmarks  the noisy eye landmarks -> the true lid points;
+//   --oracle-pupil      the mean-shift centre -> the projection of the true
+//                       iris-disc centre (Eq. 9 then selects edges around it);
+//   --oracle-radius     the calibrated iris radius -> the true one from the
+//                       first frame.
+// The head pose is always the true one, and the eyeball centre the tracker
+// places with it (algo/eyeball.h: mean of the neutral face's eyelid points +
+// 12.5 mm depth) is the renderer's by construction: the run checks it and
+// prints the largest difference.
 //
 // The eye stage (observation with the shipped iris model, eye-close detector,
 // MAP gaze, calibration, failure handling) on synthetic sequences with known
@@ -23,6 +36,12 @@
 //     >= 0.5), median and 90th percentile; frames without a gaze are counted.
 //   jitter: RMS angle of gaze.dir about its mean within each fixation, from
 //     its 5th frame, blink frames excluded.
+//   per eye (the right and left lines): the eye's own gaze error, jitter and
+//     signed error; the same of the back-projected mean-shift centre before
+//     the MAP ("back-projected mean-shift centre"); the mean-shift centre's
+//     2D distance to the true iris-disc centre (and the observed pupil's,
+//     the limbus fit's); open frames on which the eye was closed, held or a
+//     two-eye outlier. The sequence lines add the iris colour and median.
 //   blinks: events = runs of frames with both eyes closed (truth: openness <
 //     0.2; detector: eyes.closed). A detected run overlapping a true run is a
 //     hit; precision, recall, F1 over events; per-eye per-frame precision and
@@ -86,7 +105,30 @@ struct Options {
 	bool use_edge = true;
 	double focal_px = 700.0;
 	bool oracle_iris = false;
+	bool oracle_landmarks = false;
+	bool oracle_pupil = false;
+	bool oracle_radius = false;
+	// The eval runs the observation stage itself (as EyeStage::process()
+	// does) when an oracle must replace a part of it.
+	bool manual() const { return oracle_iris || oracle_pupil; }
 };
+
+// Per-eye figures: the stage's gaze of the eye, the raw back-projected
+// mean-shift centre, and the 2D centre against the true iris-disc centre.
+struct EyeFigures {
+	std::vector<double> errors, raw_errors, centre_px, jitter_sq;
+	double yaw = 0.0, pitch = 0.0, raw_yaw = 0.0, raw_pitch = 0.0;
+	double dx = 0.0, dy = 0.0;
+	std::vector<double> refined_px;         // obs.pupil (the limbus fit's when it succeeded)
+	int closed = 0, held = 0, outlier = 0;  // on open frames (openness >= 0.5)
+	std::vector<Point3d> fixation_dirs;
+};
+
+void signed_angles(const Point3d &dir, const Point3d &truth, double &yaw, double &pitch)
+{
+	yaw += (std::atan2(dir.x, -dir.z) - std::atan2(truth.x, -truth.z)) / kDeg;
+	pitch += (std::asin(std::clamp(dir.y, -1.0, 1.0)) - std::asin(std::clamp(truth.y, -1.0, 1.0))) / kDeg;
+}
 
 struct Events {
 	int true_events = 0, detected_events = 0, hits = 0, detected_hits = 0;
@@ -131,6 +173,12 @@ int run(int argc, char **argv)
 			o.seed = std::strtoull(next(), nullptr, 10);
 		else if (arg == "--oracle-iris")
 			o.oracle_iris = true;
+		else if (arg == "--oracle-landmarks")
+			o.oracle_landmarks = true;
+		else if (arg == "--oracle-pupil")
+			o.oracle_pupil = true;
+		else if (arg == "--oracle-radius")
+			o.oracle_radius = true;
 		else if (arg == "--focal")
 			o.focal_px = std::max(100.0, std::atof(next()));
 		else if (arg == "--models-dir")
@@ -168,13 +216,27 @@ int run(int argc, char **argv)
 	// The renderer's face is the mean shape: an estimator that was never fed
 	// has the mean identity.
 	auto mean_identity = std::make_unique<algo::HeadPoseEstimator>();
-	// --oracle-iris: the observation stage's own region, mean shift, Canny,
-	// Eq. 9 and distance transform, run on the renderer's true iris labels in
-	// place of the classifier's probabilities.
+	algo::ModelShape neutral;
+	algo::face_synthesize(mean_identity->identity().data(), nullptr, neutral);
+	// The tracker's eyeball centre (from the neutral shape it is given)
+	// against the renderer's: a convention mismatch would be a bias.
+	double centre_mismatch_mm = 0.0;
+	for (const algo::EyeSide side : { algo::EyeSide::Right, algo::EyeSide::Left })
+		for (const algo::ModelShape *shape :
+		     { static_cast<const algo::ModelShape *>(&neutral), &algo::face_mean_shape() }) {
+			const Point3d d = algo::sub(algo::eyeball_centre_head(*shape, side),
+						    es::model_eyeball_centre(side));
+			centre_mismatch_mm = std::max(centre_mismatch_mm, std::sqrt(algo::dot(d, d)));
+		}
+	// Oracles of the observation stage: the eval runs the stage's own region,
+	// classifier (or the true labels), mean shift, Canny, Eq. 9 and distance
+	// transform itself, as EyeStage::process() does, and replaces a part.
 	auto observer = std::make_unique<algo::EyeObserver>();
 	auto oracle_obs = std::make_unique<std::array<algo::EyeObservation, 2>>();
+	std::array<algo::EyeOpennessFusion, 2> fusion;
 	std::vector<std::uint8_t> labels(std::size_t(kWidth) * kHeight, 0);
 	std::vector<double> errors, jitter_sq;
+	std::array<EyeFigures, 2> per_eye;
 	double bias_yaw = 0.0, bias_pitch = 0.0;
 	double gaze_ns = 0.0;
 	int gaze_calls = 0;
@@ -187,15 +249,20 @@ int run(int argc, char **argv)
 	for (int s = 0; s < o.sequences; ++s) {
 		algo::SplitMix64 rng{ o.seed * 1000 + std::uint64_t(s) };
 		auto stage = std::make_unique<algo::EyeStage>();
-		if (o.oracle_iris ? !stage->configure_core(config, &models->prior, error) ||
-					    !observer->configure(models->iris, config.observer, error)
-				  : !stage->configure(config, models->iris, &models->close, &models->prior,
-						      head_config, kWidth, kHeight, error)) {
+		if (o.manual() ? !stage->configure_core(config, &models->prior, error) ||
+					 !observer->configure(models->iris, config.observer, error)
+			       : !stage->configure(config, models->iris, &models->close, &models->prior,
+						   head_config, kWidth, kHeight, error)) {
 			std::fprintf(stderr, "gazed-eval synthetic: %s\n", error.c_str());
 			return 3;
 		}
+		for (algo::EyeOpennessFusion &f : fusion)
+			f.configure(config.aspect, config.closed_threshold);
+		const std::size_t first_error = errors.size();
 		const double distance = rng.range(500.0, 700.0);
 		const double iris_radius = rng.range(5.5, 6.5);
+		if (o.oracle_radius)
+			stage->set_iris_radius(iris_radius);
 		const double phase = rng.range(0.0, 2.0 * M_PI);
 		es::PinholeCamera camera{ o.focal_px, 0.5 * kWidth, 0.5 * kHeight };
 		const double eye_width_px = 30.0 * camera.focal_px / distance;
@@ -208,23 +275,28 @@ int run(int argc, char **argv)
 		int fixation_left = 0, next_blink = rng.in(40, 90), blink_frame = -1;
 		std::vector<Point3d> fixation_dirs;
 		std::vector<bool> truth_closed, detected_closed;
-		const auto flush_fixation = [&]() {
-			if (fixation_dirs.size() < 3)
-				return;
-			Point3d mean;
-			for (const Point3d &d : fixation_dirs)
-				mean = algo::add(mean, d);
-			for (const Point3d &d : fixation_dirs) {
-				const double a = angle_deg(d, mean);
-				jitter_sq.push_back(a * a);
+		const auto flush = [&](std::vector<Point3d> &dirs, std::vector<double> &sq) {
+			if (dirs.size() >= 3) {
+				Point3d mean;
+				for (const Point3d &d : dirs)
+					mean = algo::add(mean, d);
+				for (const Point3d &d : dirs) {
+					const double a = angle_deg(d, mean);
+					sq.push_back(a * a);
+				}
 			}
+			dirs.clear();
+		};
+		const auto flush_fixation = [&]() {
+			flush(fixation_dirs, jitter_sq);
+			for (EyeFigures &e : per_eye)
+				flush(e.fixation_dirs, e.jitter_sq);
 		};
 		int fixation_age = 0;
 		es::GrayImage frame;
 		for (int f = 0; f < o.frames; ++f) {
 			if (fixation_left-- <= 0) {
 				flush_fixation();
-				fixation_dirs.clear();
 				target = { rng.range(-250.0, 250.0), rng.range(-100.0, 150.0), 0.0 };
 				fixation_left = rng.in(20, 45);
 				fixation_age = 0;
@@ -259,6 +331,7 @@ int run(int argc, char **argv)
 			result.head.focal_px = camera.focal_px;
 			result.head.identity_fixed = true;
 			std::array<Point3d, 2> true_gaze;
+			std::array<Point2f, 2> true_centre;
 			bool render_ok = true;
 			for (int eye = 0; eye < 2; ++eye) {
 				const algo::EyeSide side = eye ? algo::EyeSide::Left : algo::EyeSide::Right;
@@ -271,6 +344,13 @@ int run(int argc, char **argv)
 				scene.pupil_radius_mm = 2.0;
 				scene.gaze = algo::normalized(algo::sub(target, scene.eyeball_centre_mm));
 				true_gaze[eye] = scene.gaze;
+				// The iris-disc centre the renderer draws (algo/eyeball.h).
+				true_centre[eye] = es::project(
+					camera, algo::add(scene.eyeball_centre_mm,
+							  algo::scale(scene.gaze,
+								      std::sqrt(scene.eyeball_radius_mm *
+										scene.eyeball_radius_mm -
+										iris_radius * iris_radius))));
 				double yaw, pitch;
 				es::gaze_angles(algo::rotate_transposed(rotation, scene.gaze), yaw, pitch);
 				const auto lids_head =
@@ -298,10 +378,12 @@ int run(int argc, char **argv)
 					render_ok = false;
 					break;
 				}
+				// Drawn in every run, so that each oracle sees the same scenes.
 				const auto noisy = es::noisy_landmarks(scene.lids, side,
 								       es::LandmarkNoise{}, rng);
 				for (int i = 0; i < algo::kEyeLandmarkCount; ++i)
-					result.landmarks[(eye ? 42 : 36) + i] = noisy[i];
+					result.landmarks[(eye ? 42 : 36) + i] =
+						o.oracle_landmarks ? scene.lids[i] : noisy[i];
 			}
 			if (!render_ok)
 				return 1;
@@ -309,7 +391,8 @@ int run(int argc, char **argv)
 				std::fprintf(stderr, "gazed-eval synthetic: %s\n", error.c_str());
 				return 1;
 			}
-			if (!o.oracle_iris) {
+			const algo::CameraIntrinsics intrinsics{ camera.focal_px, camera.cx, camera.cy };
+			if (!o.manual()) {
 				stage->process(frame.view(), *mean_identity, result);
 			} else {
 				std::array<float, 2> open{};
@@ -318,30 +401,43 @@ int run(int argc, char **argv)
 					std::array<Point2f, algo::kEyeLandmarkCount> points;
 					for (int i = 0; i < algo::kEyeLandmarkCount; ++i)
 						points[i] = result.landmarks[(eye ? 42 : 36) + i];
-					open[eye] = models->close.open_probability(frame.view(), points, side);
+					open[eye] = fusion[eye]
+							    .update(models->close.open_probability(frame.view(), points, side),
+								    algo::eye_aspect_ratio(points))
+							    .open;
 					algo::EyeObservation &ob = (*oracle_obs)[eye];
+					ob.valid = ob.pupil_valid = false;
+					if (config.failure_handling && open[eye] < config.closed_threshold)
+						continue;
 					if (!observer->prepare(frame.view(), points, side, ob))
 						continue;
-					for (int y = 0; y < ob.roi_height; ++y) {
-						for (int x = 0; x < ob.roi_width; ++x) {
-							const Point2f p = algo::eye_roi_to_image(ob, { float(x), float(y) });
-							const long ix = std::lround(p.x), iy = std::lround(p.y);
-							const bool iris = ix >= 0 && iy >= 0 && ix < kWidth && iy < kHeight &&
-									  labels[std::size_t(iy) * kWidth + ix];
-							ob.iris_probability_q16[y * ob.roi_width + x] =
-								iris && ob.eye_mask[y * ob.roi_width + x] ? 65535 : 0;
+					if (!o.oracle_iris) {
+						observer->classify(ob);
+					} else {
+						for (int y = 0; y < ob.roi_height; ++y) {
+							for (int x = 0; x < ob.roi_width; ++x) {
+								const Point2f p = algo::eye_roi_to_image(ob, { float(x), float(y) });
+								const long ix = std::lround(p.x), iy = std::lround(p.y);
+								const bool iris = ix >= 0 && iy >= 0 && ix < kWidth &&
+										  iy < kHeight &&
+										  labels[std::size_t(iy) * kWidth + ix];
+								ob.iris_probability_q16[y * ob.roi_width + x] =
+									iris && ob.eye_mask[y * ob.roi_width + x] ? 65535 : 0;
+							}
 						}
 					}
 					observer->find_pupil(ob);
+					if (o.oracle_pupil && ob.pupil_valid)
+						ob.pupil = ob.pupil_mean_shift = true_centre[eye];
 					observer->find_edges(ob);
 				}
-				const algo::CameraIntrinsics intrinsics{ camera.focal_px, camera.cx, camera.cy };
 				const std::int64_t t0 = now_ns();
 				stage->process_observations({ &(*oracle_obs)[0], &(*oracle_obs)[1] }, open,
-							    algo::face_mean_shape(), intrinsics, result);
+							    neutral, intrinsics, result);
 				gaze_ns += double(now_ns() - t0);
 				++gaze_calls;
-				std::fill(labels.begin(), labels.end(), 0);
+				if (o.oracle_iris)
+					std::fill(labels.begin(), labels.end(), 0);
 			}
 
 			if (std::getenv("GAZED_EVAL_DEBUG") && f == 0)
@@ -350,7 +446,7 @@ int run(int argc, char **argv)
 			if (std::getenv("GAZED_EVAL_DEBUG") && f < 5)
 				for (int eye = 0; eye < 2; ++eye) {
 					const algo::EyeObservation &ob =
-						o.oracle_iris ? (*oracle_obs)[eye] : stage->observation(eye);
+						o.manual() ? (*oracle_obs)[eye] : stage->observation(eye);
 					int mask = 0, maxp = 0, sil = 0;
 					for (int k = 0; k < ob.roi_width * ob.roi_height; ++k) {
 						mask += ob.eye_mask[k];
@@ -375,6 +471,7 @@ int run(int argc, char **argv)
 				eye_fp += c && !closed;
 				eye_fn += !c && closed;
 			}
+			const bool steady = openness == 1.0 && fixation_age >= 5 && blink_frame < 0;
 			if (openness >= 0.5) {
 				++open_frames;
 				if (!result.gaze.valid) {
@@ -384,10 +481,48 @@ int run(int argc, char **argv)
 							   result.gaze.dir[2] };
 					const Point3d truth = algo::normalized(algo::add(true_gaze[0], true_gaze[1]));
 					errors.push_back(angle_deg(dir, truth));
-					bias_yaw += (std::atan2(dir.x, -dir.z) - std::atan2(truth.x, -truth.z)) / kDeg;
-					bias_pitch += (std::asin(dir.y) - std::asin(truth.y)) / kDeg;
-					if (openness == 1.0 && fixation_age >= 5 && blink_frame < 0)
+					signed_angles(dir, truth, bias_yaw, bias_pitch);
+					if (steady)
 						fixation_dirs.push_back(dir);
+				}
+				for (int eye = 0; eye < 2; ++eye) {
+					EyeFigures &e = per_eye[eye];
+					const algo::EyeResult &r = result.eyes[eye];
+					e.closed += r.closed;
+					e.held += r.held;
+					e.outlier += r.outlier;
+					if (r.valid) {
+						const Point3d dir{ r.gaze[0], r.gaze[1], r.gaze[2] };
+						e.errors.push_back(angle_deg(dir, true_gaze[eye]));
+						signed_angles(dir, true_gaze[eye], e.yaw, e.pitch);
+						if (steady)
+							e.fixation_dirs.push_back(dir);
+					}
+					const algo::EyeObservation &ob =
+						o.manual() ? (*oracle_obs)[eye] : stage->observation(eye);
+					if (!ob.valid || !ob.pupil_valid)
+						continue;
+					const double dx = ob.pupil_mean_shift.x - true_centre[eye].x;
+					const double dy = ob.pupil_mean_shift.y - true_centre[eye].y;
+					e.centre_px.push_back(std::hypot(dx, dy));
+					e.refined_px.push_back(std::hypot(ob.pupil.x - true_centre[eye].x,
+									  ob.pupil.y - true_centre[eye].y));
+					e.dx += dx;
+					e.dy += dy;
+					// The centre term's start: the mean-shift centre on the
+					// eyeball of this frame's radius, before the MAP.
+					const algo::Eyeball ball = algo::eyeball_in_camera(
+						result.head,
+						algo::eyeball_centre_head(neutral, eye ? algo::EyeSide::Left
+										       : algo::EyeSide::Right),
+						result.gaze.iris_radius_mm);
+					double phi, theta;
+					if (algo::back_project_iris_centre(intrinsics, ball, ob.pupil_mean_shift,
+									   phi, theta)) {
+						const Point3d raw = ball.direction_camera(phi, theta);
+						e.raw_errors.push_back(angle_deg(raw, true_gaze[eye]));
+						signed_angles(raw, true_gaze[eye], e.raw_yaw, e.raw_pitch);
+					}
 				}
 			}
 			calibrated_frames += result.gaze.calibrated;
@@ -399,9 +534,10 @@ int run(int argc, char **argv)
 			++radius_count;
 		}
 		std::printf("sequence %d: iris %.2f mm, calibrated %.2f mm, distance %.0f mm, "
-			    "outliers %llu\n",
+			    "outliers %llu; %s iris, gaze error median %.2f deg\n",
 			    s, iris_radius, stage->calibrator().iris_radius_mm(), distance,
-			    (unsigned long long)stage->outliers());
+			    (unsigned long long)stage->outliers(), es::iris_colour_name(appearance.iris_colour),
+			    percentile(std::vector<double>(errors.begin() + first_error, errors.end()), 0.5));
 	}
 
 	const double median = percentile(errors, 0.5), p90 = percentile(errors, 0.9);
@@ -424,6 +560,28 @@ int run(int argc, char **argv)
 	std::printf("mean signed gaze error: yaw %+.2f deg, pitch %+.2f deg (> 0: right, down)\n",
 		    errors.empty() ? 0.0 : bias_yaw / double(errors.size()),
 		    errors.empty() ? 0.0 : bias_pitch / double(errors.size()));
+	std::printf("eyeball centre: tracker's convention against the renderer's, largest difference "
+		    "%.4f mm\n",
+		    centre_mismatch_mm);
+	for (int eye = 0; eye < 2; ++eye) {
+		const EyeFigures &e = per_eye[eye];
+		double jsq = 0.0;
+		for (double v : e.jitter_sq)
+			jsq += v;
+		const double n = std::max<double>(1.0, double(e.errors.size()));
+		const double n_raw = std::max<double>(1.0, double(e.raw_errors.size()));
+		const double n_px = std::max<double>(1.0, double(e.centre_px.size()));
+		std::printf("%s eye: gaze error median %.2f deg, p90 %.2f, jitter %.2f deg RMS, signed yaw "
+			    "%+.2f pitch %+.2f; back-projected mean-shift centre median %.2f deg, signed "
+			    "yaw %+.2f pitch %+.2f; mean-shift centre to the true iris centre median "
+			    "%.2f px, mean dx %+.2f dy %+.2f px (observed pupil %.2f px); on open frames "
+			    "closed %d, held %d, outlier %d\n",
+			    eye ? "left" : "right", percentile(e.errors, 0.5), percentile(e.errors, 0.9),
+			    e.jitter_sq.empty() ? 0.0 : std::sqrt(jsq / double(e.jitter_sq.size())),
+			    e.yaw / n, e.pitch / n, percentile(e.raw_errors, 0.5), e.raw_yaw / n_raw,
+			    e.raw_pitch / n_raw, percentile(e.centre_px, 0.5), e.dx / n_px, e.dy / n_px,
+			    percentile(e.refined_px, 0.5), e.closed, e.held, e.outlier);
+	}
 	std::printf("blink events: %d true, %d detected, %d hit; per-eye closed frames: precision "
 		    "%.3f recall %.3f\n",
 		    events.true_events, events.detected_events, events.hits, eye_p, eye_r);
@@ -437,8 +595,9 @@ int run(int argc, char **argv)
 } // namespace
 
 GAZED_EVAL_SUBCOMMAND("synthetic", "[--sequences N] [--frames N] [--focal PX] [--oracle-iris] "
-		      "[--no-failure-handling] [--centre-only|--edge-only]: gaze error, jitter, blinks "
-		      "on synthetic sequences",
+		      "[--oracle-landmarks] [--oracle-pupil] [--oracle-radius] "
+		      "[--no-failure-handling] "
+		      "[--centre-only|--edge-only]: gaze error, jitter, blinks on synthetic sequences",
 		      run);
 
 } // namespace gazed::eval
