@@ -48,6 +48,14 @@ bool Tracker::configure(const TrackerConfig &config, const ShapePredictorModel &
 			" points; the tracker needs " + std::to_string(kNumLandmarks);
 		return false;
 	}
+	if (config.landmark_inits < 1 || config.landmark_inits > 9) {
+		error = "tracker: landmark_inits must be in 1..9";
+		return false;
+	}
+	if (!(config.landmark_init_spread >= 0.0 && config.landmark_init_spread <= 0.2)) {
+		error = "tracker: landmark_init_spread must be in 0..0.2";
+		return false;
+	}
 	if (!predictor_.configure(model, error))
 		return false;
 	if (!head_pose_.configure(config.head_pose, image_width, image_height, error))
@@ -123,6 +131,33 @@ float Tracker::fit_quality(const GrayImageView &image, const RectI &box,
 	const double visible = std::clamp((visible_fraction(box, width_, height_) - 0.5) / 0.3,
 					  0.0, 1.0);
 	return static_cast<float>(std::min(fit, visible));
+}
+
+void Tracker::predict_landmarks(const GrayImageView &image, const RectI &box)
+{
+	if (config_.landmark_inits == 1) {
+		predictor_.predict(image, box, shape_.data());
+		return;
+	}
+	// Centre, the four sides, the four corners: symmetric for 1, 3, 5, 9.
+	static constexpr int kOffsets[9][2] = { { 0, 0 },  { 1, 0 },  { -1, 0 },
+						{ 0, 1 },  { 0, -1 }, { 1, 1 },
+						{ -1, -1 }, { 1, -1 }, { -1, 1 } };
+	const double step = config_.landmark_init_spread * double(box.width());
+	std::array<double, 2 * kNumLandmarks> sum{};
+	for (int k = 0; k < config_.landmark_inits; ++k) {
+		const long dx = std::lround(kOffsets[k][0] * step);
+		const long dy = std::lround(kOffsets[k][1] * step);
+		const RectI shifted{ box.left + dx, box.top + dy, box.right + dx, box.bottom + dy };
+		predictor_.predict(image, shifted, one_shape_.data());
+		for (int i = 0; i < kNumLandmarks; ++i) {
+			sum[2 * i] += one_shape_[i].x;
+			sum[2 * i + 1] += one_shape_[i].y;
+		}
+	}
+	const double n = config_.landmark_inits;
+	for (int i = 0; i < kNumLandmarks; ++i)
+		shape_[i] = { float(sum[2 * i] / n), float(sum[2 * i + 1] / n) };
 }
 
 RectI Tracker::box_of(const FollowedBox &f)
@@ -281,7 +316,7 @@ void Tracker::process(const GrayImageView &image, std::uint64_t frame, std::int6
 		}
 
 		std::int64_t t0 = now();
-		predictor_.predict(image, box, shape_.data());
+		predict_landmarks(image, box);
 		times_.ns[static_cast<int>(Stage::Landmarks)] += now() - t0;
 
 		t0 = now();

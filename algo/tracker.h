@@ -20,6 +20,16 @@ struct TrackerConfig {
 	float min_fit_quality = 0.35f;
 	// Faces smaller than this (box width, px) are ignored.
 	int min_face_px = 30;
+	// Landmarks as the mean of this many predictions (1..9) from boxes
+	// shifted by landmark_init_spread box widths: centre, then the four
+	// sides, then the corners. The regression trees compare pixel pairs, so
+	// sensor noise flips some comparisons and a box shifted by a pixel
+	// changes the shape; averaging starts that differ only in the box takes
+	// out much of both (docs/POINTER.md: on a still head 1.37 px RMS per
+	// landmark with 1, 0.65 with 5, 0.56 with 9). Costs that many
+	// predictions a frame.
+	int landmark_inits = 1;
+	double landmark_init_spread = 0.025;
 	HeadPoseConfig head_pose;
 };
 
@@ -76,6 +86,7 @@ private:
 	bool acquire(const GrayImageView &image, RectI &box);
 	RectI tracking_box() const;
 	float fit_quality(const GrayImageView &image, const RectI &box, const HeadPose &head) const;
+	void predict_landmarks(const GrayImageView &image, const RectI &box);
 	// Grey levels (standard deviation under the 68 points) below which the
 	// landmarks sit on no face.
 	static constexpr double kMinLandmarkContrast = 6.0;
@@ -91,6 +102,7 @@ private:
 
 	bool tracking_ = false;
 	std::array<Point2f, kNumLandmarks> shape_{};
+	std::array<Point2f, kNumLandmarks> one_shape_{};
 	std::array<RectI, kMaxFaces> boxes_{};
 
 	// The box the next frame's landmarks start from. Set by the detector at

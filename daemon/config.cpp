@@ -179,6 +179,8 @@ const std::vector<Key> &keys()
 		{ "tracker", "verify_interval", integer(0, 100000, [](Config &c, std::int64_t v) { c.verify_interval = int(v); }) },
 		{ "tracker", "min_fit_quality", number(0.0, 1.0, [](Config &c, double v) { c.tracker.min_fit_quality = float(v); }) },
 		{ "tracker", "min_face_px", integer(8, 4096, [](Config &c, std::int64_t v) { c.tracker.min_face_px = int(v); }) },
+		{ "tracker", "landmark_inits", integer(1, 9, [](Config &c, std::int64_t v) { c.tracker.landmark_inits = int(v); }) },
+		{ "tracker", "landmark_init_spread", number(0.0, 0.2, [](Config &c, double v) { c.tracker.landmark_init_spread = v; }) },
 
 		{ "head_pose", "focal_px", number(0.0, 100000.0, [](Config &c, double v) { c.tracker.head_pose.focal_px = v; }) },
 		{ "head_pose", "principal_x", number(-1.0, 100000.0, [](Config &c, double v) { c.principal_x = v; }) },

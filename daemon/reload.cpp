@@ -186,6 +186,9 @@ ReloadChanges compare_configs(const Config &running, const Config &fresh)
 		r.push_back("[tracker] detector_upsample");
 	if (running.verify_interval != fresh.verify_interval)
 		r.push_back("[tracker] verify_interval");
+	if (running.tracker.landmark_inits != fresh.tracker.landmark_inits ||
+	    running.tracker.landmark_init_spread != fresh.tracker.landmark_init_spread)
+		r.push_back("[tracker] landmark_inits, landmark_init_spread");
 	if (running.principal_x != fresh.principal_x || running.principal_y != fresh.principal_y ||
 	    !same(running.tracker.head_pose, fresh.tracker.head_pose))
 		r.push_back("[head_pose]");

@@ -22,9 +22,9 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
     set_tests_properties(pointer_scenario_${source} PROPERTIES LABELS scenario
       FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
   endforeach()
-  # Neither the tracker's head pose (yaw slope 0.73, pitch 0.85 against the
-  # depth-warped recording, with the identity prior at 10; 0.36 at 1e-5) nor
-  # the gaze's pitch follows the recording closely enough (docs/POINTER.md).
-  gazed_known_failing(pointer_scenario_head "validation 3.07 deg / 126 px, jitter 73 px, limit 2 deg / 75 px / 8 px")
+  # The head source's jitter is the landmarks' (docs/POINTER.md: 0.56 px per
+  # point on a still head with 9 averaged predictions, 0.57 deg of head yaw),
+  # and the gaze's pitch does not follow the recording closely enough.
+  gazed_known_failing(pointer_scenario_head "test fixations 76 px mean / 124 px max, jitter 41 px, limit 60 / 100 / 8 px")
   gazed_known_failing(pointer_scenario_gaze "validation 9.72 deg / 392 px, jitter 352 px, limit 2 deg / 75 px / 8 px")
 endif()

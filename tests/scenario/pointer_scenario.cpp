@@ -41,6 +41,8 @@ constexpr int kMinSamples = 5;
 // The user's head-pointer gain: head offset (deg) per screen fraction. Not
 // the geometric one: the calibration has to find it.
 constexpr double kYawPerScreen = -28.0, kPitchPerScreen = 18.0;
+// [tracker] landmark_inits of the head run: 9 averaged landmark predictions.
+constexpr int kHeadLandmarkInits = 9;
 
 const std::vector<std::array<double, 2>> kTests = {
 	{ 0.25, 0.5 }, { 0.75, 0.5 }, { 0.5, 0.2 }, { 0.5, 0.8 }, { 0.2, 0.25 }, { 0.8, 0.75 },
@@ -126,7 +128,13 @@ int run(const std::string &dir, const std::string &source)
 	const std::string out = dir + "/" + source;
 	std::filesystem::create_directories(out);
 	std::filesystem::remove(out + "/calibration.txt");
+	// A head pointer is set up with the averaged landmarks (docs/POINTER.md:
+	// the landmarks' jitter is the pointer's).
+	const std::string tracker =
+		source == "head" ? "[tracker]\nlandmark_inits = " + std::to_string(kHeadLandmarkInits) + "\n"
+				 : "";
 	std::ofstream(out + "/gazed.toml")
+		<< tracker
 		<< "[pointer]\nenabled = true\nsource = \"" << source
 		<< "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
 		<< "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "

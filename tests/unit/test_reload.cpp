@@ -136,6 +136,9 @@ TEST(ReloadChanges, ModelsOutputsAndDevicesAreTold)
 	EXPECT_TRUE(c.gpio);
 	EXPECT_TRUE(has(c.live, "[gpio]"));
 	EXPECT_FALSE(has(c.restart, "[camera]"));
+	const Config inits = parsed("[tracker]\nlandmark_inits = 9\n");
+	EXPECT_TRUE(has(daemon::compare_configs(a, inits).restart,
+			"[tracker] landmark_inits, landmark_init_spread"));
 }
 
 TEST(ReloadChanges, TheCommandLineIsLaidOverAgain)

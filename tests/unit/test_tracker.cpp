@@ -1,11 +1,16 @@
 // The tracker's logic on real frames (the bundled replay): acquisition, then
 // tracking without the detector, and what a verification does.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "algo/dlib_face_detector.h"
+#include "algo/splitmix.h"
 #include "algo/tracker.h"
 #include "daemon/frame_store.h"
 #include "daemon/landmark_model.h"
@@ -156,4 +161,77 @@ TEST_F(TrackerTest, ConfigureRejectsABadSize)
 	std::string error;
 	EXPECT_FALSE(tracker.configure(algo::TrackerConfig{}, model_, detector_, 0, 480, error));
 	EXPECT_FALSE(error.empty());
+}
+
+TEST_F(TrackerTest, ConfigureRejectsBadLandmarkInits)
+{
+	algo::Tracker tracker;
+	std::string error;
+	algo::TrackerConfig config;
+	config.landmark_inits = 10;
+	EXPECT_FALSE(tracker.configure(config, model_, detector_, 640, 480, error));
+	EXPECT_NE(error.find("landmark_inits"), std::string::npos) << error;
+	config.landmark_inits = 5;
+	config.landmark_init_spread = 0.5;
+	EXPECT_FALSE(tracker.configure(config, model_, detector_, 640, 480, error));
+}
+
+namespace {
+
+// Landmark jitter on a still head: frame 0 of the bundled replay 40 times,
+// each with its own uniform noise of +-3 grey levels (sigma 1.7, about a
+// webcam's), as gazed-make-sequence adds. RMS distance of each point from
+// its mean over the copies, and the mean shape.
+double landmark_jitter(algo::Tracker &tracker, const daemon::StoredFrame &still,
+		       std::array<algo::Point2f, algo::kNumLandmarks> &mean)
+{
+	algo::SplitMix64 rng{ 7 };
+	daemon::StoredFrame noisy = still;
+	std::vector<std::array<algo::Point2f, algo::kNumLandmarks>> shapes;
+	for (std::size_t i = 0; i < 40; ++i) {
+		for (std::size_t p = 0; p < noisy.pixels.size(); ++p)
+			noisy.pixels[p] = std::uint8_t(std::clamp(
+				int(still.pixels[p]) + rng.in(-3, 3), 0, 255));
+		algo::FrameResult r;
+		tracker.process(noisy.view(), i, std::int64_t(i) * 33333333, i, r);
+		EXPECT_TRUE(r.face) << i;
+		if (r.face)
+			shapes.push_back(r.landmarks);
+	}
+	mean = {};
+	for (const auto &s : shapes)
+		for (int j = 0; j < algo::kNumLandmarks; ++j) {
+			mean[j].x += s[j].x / float(shapes.size());
+			mean[j].y += s[j].y / float(shapes.size());
+		}
+	double sq = 0.0;
+	for (const auto &s : shapes)
+		for (int j = 0; j < algo::kNumLandmarks; ++j)
+			sq += std::pow(s[j].x - mean[j].x, 2) + std::pow(s[j].y - mean[j].y, 2);
+	return std::sqrt(sq / double(shapes.size() * algo::kNumLandmarks));
+}
+
+} // namespace
+
+TEST_F(TrackerTest, AveragedLandmarkInitsJitterLessAndStayOnTheFace)
+{
+	std::array<algo::Point2f, algo::kNumLandmarks> one_mean, nine_mean;
+	const double one = landmark_jitter(tracker_, frames_[0], one_mean);
+	algo::TrackerConfig config;
+	config.landmark_inits = 9;
+	algo::Tracker nine_tracker;
+	CountingDetector detector;
+	std::string error;
+	ASSERT_TRUE(nine_tracker.configure(config, model_, detector, frames_[0].width,
+					   frames_[0].height, error))
+		<< error;
+	const double nine = landmark_jitter(nine_tracker, frames_[0], nine_mean);
+	double offset = 0.0;
+	for (int j = 0; j < algo::kNumLandmarks; ++j)
+		offset += std::hypot(nine_mean[j].x - one_mean[j].x, nine_mean[j].y - one_mean[j].y);
+	offset /= algo::kNumLandmarks;
+	std::printf("landmark jitter on a still frame with sensor noise: %.3f px RMS with 1 init, %.3f with 9; "
+		    "mean shapes %.2f px apart\n", one, nine, offset);
+	EXPECT_LT(nine, 0.75 * one);
+	EXPECT_LT(offset, 2.0);
 }
