@@ -13,9 +13,13 @@
 // --threads J (2), --dump DIR (PNGs of the first test eyes: ROI, I_prob,
 // o_sil with edges, label), --evaluate FILE (no training: the curve of an
 // existing model on the same held-out eyes, its own feature parameters;
-// --models-dir is then not needed and nothing is written). The defaults
+// --models-dir is then not needed and nothing is written). After the shipped
+// tree count's row, per side: the map's probability-weighted centroid inside
+// o_eye minus the labels', and the mean-shift centre minus the true centre
+// (open eyes, image px). The defaults
 // made models/iris.gzforest.
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -322,6 +326,7 @@ int main(int argc, char **argv)
 			std::fprintf(stderr, "gazed-train-iris: %s\n", error.c_str());
 			return 1;
 		}
+		std::array<std::vector<std::array<double, 2>>, 2> centroid, shift;
 		long mask = 0, correct = 0, inter = 0, uni = 0;
 		int open = 0, within = 0;
 		std::vector<double> pupil_errors;
@@ -333,6 +338,33 @@ int main(int argc, char **argv)
 			if (!o.dump_dir.empty() && trees == o.trees && timed <= 40)
 				dump(o.dump_dir + "/eye" + std::to_string(timed), t, observer, *obs);
 			const iris_training::EyeScore s = iris_training::score_eye(t, *obs);
+			if (trees == o.trees && !t.closed && t.pupil_visible && t.openness > 0.5) {
+				// The map's centroid against the labels' (o_eye), and the
+				// mean shift against the true centre, image px, per side.
+				double sc = 0, scx = 0, scy = 0, sl = 0, slx = 0, sly = 0;
+				for (int y = 0; y < obs->roi_height; ++y)
+					for (int x = 0; x < obs->roi_width; ++x) {
+						const int i = y * obs->roi_width + x;
+						if (!obs->eye_mask[i])
+							continue;
+						const double pc = obs->iris_probability_q16[i] / 65535.0;
+						const double pl = iris_training::label_at(t, *obs, x, y);
+						sc += pc;
+						scx += pc * x;
+						scy += pc * y;
+						sl += pl;
+						slx += pl * x;
+						sly += pl * y;
+					}
+				const int side = t.side == algo::EyeSide::Left;
+				if (sl >= 10.0 && sc > 0.0) {
+					centroid[side].push_back({ (scx / sc - slx / sl) / obs->roi_scale,
+								   (scy / sc - sly / sl) / obs->roi_scale });
+					if (obs->pupil_valid)
+						shift[side].push_back({ obs->pupil_mean_shift.x - t.pupil_px.x,
+									obs->pupil_mean_shift.y - t.pupil_px.y });
+				}
+			}
 			mask += s.mask_pixels;
 			correct += s.correct_pixels;
 			inter += s.intersection;
@@ -358,6 +390,24 @@ int main(int argc, char **argv)
 		std::printf("%6d %9.4f %9.4f %11.3f %11.4f %11.1f %11.1f %9zu\n", p.trees, p.pixel_accuracy,
 			    p.silhouette_iou, p.pupil_within_5, p.pupil_median, p.us_per_eye, p.us_observe,
 			    p.bytes / 1024);
+		for (int side = 0; side < 2 && trees == o.trees; ++side)
+			for (const auto *v : { &centroid[side], &shift[side] }) {
+				double mx = 0, my = 0;
+				std::vector<double> xs, ys;
+				for (const auto &d : *v) {
+					mx += d[0];
+					my += d[1];
+					xs.push_back(d[0]);
+					ys.push_back(d[1]);
+				}
+				std::sort(xs.begin(), xs.end());
+				std::sort(ys.begin(), ys.end());
+				const std::size_t n = v->size();
+				std::printf("%s eyes, %s over %zu: mean dx %+.3f dy %+.3f, median dx %+.3f dy %+.3f px\n",
+					    side ? "left" : "right",
+					    v == &centroid[side] ? "map centroid - label centroid" : "mean shift - true centre",
+					    n, n ? mx / n : 0.0, n ? my / n : 0.0, n ? xs[n / 2] : 0.0, n ? ys[n / 2] : 0.0);
+			}
 		std::fflush(stdout);
 	}
 

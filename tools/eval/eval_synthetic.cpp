@@ -1,7 +1,7 @@
 // gazed-eval synthetic [--sequences N] [--frames N] [--seed S] [--models-dir DIR]
 //                      [--focal PX] [--oracle-iris] [--no-failure-handling]
 //                      [--centre-only] [--edge-only] [--oracle-landmarks]
-//                      [--oracle-pupil] [--oracle-radius]
+//                      [--oracle-pupil] [--oracle-radius] [--compare-iris]
 // Oracles, each replacing one estimate by the renderer's truth so that its
 // share of the error can be measured (any combination):
 //   --oracle-iris       the iris classifier's probability map -> the true iris
@@ -13,6 +13,10 @@
 //                       iris-disc centre (Eq. 9 then selects edges around it);
 //   --oracle-radius     the calibrated iris radius -> the true one from the
 //                       first frame.
+// --compare-iris changes nothing of the run but measures, per eye, the
+// classifier map's probability-weighted centroid inside o_eye minus the true
+// labels' (image px), and the mean-shift centre minus the true iris-disc
+// centre with the classifier's map and with the labels.
 // The head pose is always the true one, and the eyeball centre the tracker
 // places with it (algo/eyeball.h: mean of the neutral face's eyelid points +
 // 12.5 mm depth) is the renderer's by construction: the run checks it and
@@ -108,9 +112,10 @@ struct Options {
 	bool oracle_landmarks = false;
 	bool oracle_pupil = false;
 	bool oracle_radius = false;
+	bool compare_iris = false;
 	// The eval runs the observation stage itself (as EyeStage::process()
 	// does) when an oracle must replace a part of it.
-	bool manual() const { return oracle_iris || oracle_pupil; }
+	bool manual() const { return oracle_iris || oracle_pupil || compare_iris; }
 };
 
 // Per-eye figures: the stage's gaze of the eye, the raw back-projected
@@ -179,6 +184,8 @@ int run(int argc, char **argv)
 			o.oracle_pupil = true;
 		else if (arg == "--oracle-radius")
 			o.oracle_radius = true;
+		else if (arg == "--compare-iris")
+			o.compare_iris = true;
 		else if (arg == "--focal")
 			o.focal_px = std::max(100.0, std::atof(next()));
 		else if (arg == "--models-dir")
@@ -233,6 +240,14 @@ int run(int argc, char **argv)
 	// transform itself, as EyeStage::process() does, and replaces a part.
 	auto observer = std::make_unique<algo::EyeObserver>();
 	auto oracle_obs = std::make_unique<std::array<algo::EyeObservation, 2>>();
+	auto label_obs = std::make_unique<algo::EyeObservation>();
+	// --compare-iris, per eye: the classifier map's centroid minus the true
+	// labels' (both inside o_eye), and the mean-shift centre minus the true
+	// iris-disc centre with either map (ROI px = image px at scale 1).
+	struct Compare {
+		std::vector<double> map_dx, map_dy, ms_dx, ms_dy, oracle_dx, oracle_dy;
+	};
+	std::array<Compare, 2> compare;
 	std::array<algo::EyeOpennessFusion, 2> fusion;
 	std::vector<std::uint8_t> labels(std::size_t(kWidth) * kHeight, 0);
 	std::vector<double> errors, jitter_sq;
@@ -372,7 +387,7 @@ int run(int argc, char **argv)
 				es::MutableGrayView view{ frame.pixels.data(), frame.width, frame.height,
 							  frame.width };
 				if (es::render_eye_scene(scene, es::SkinMode::Render, view,
-							 o.oracle_iris ? labels.data() : nullptr, kWidth,
+							 o.oracle_iris || o.compare_iris ? labels.data() : nullptr, kWidth,
 							 region, error) < 0) {
 					std::fprintf(stderr, "gazed-eval synthetic: %s\n", error.c_str());
 					render_ok = false;
@@ -411,18 +426,53 @@ int run(int argc, char **argv)
 						continue;
 					if (!observer->prepare(frame.view(), points, side, ob))
 						continue;
-					if (!o.oracle_iris) {
-						observer->classify(ob);
-					} else {
-						for (int y = 0; y < ob.roi_height; ++y) {
-							for (int x = 0; x < ob.roi_width; ++x) {
-								const Point2f p = algo::eye_roi_to_image(ob, { float(x), float(y) });
+					const auto fill_labels = [&](algo::EyeObservation &target) {
+						for (int y = 0; y < target.roi_height; ++y) {
+							for (int x = 0; x < target.roi_width; ++x) {
+								const Point2f p = algo::eye_roi_to_image(target, { float(x), float(y) });
 								const long ix = std::lround(p.x), iy = std::lround(p.y);
 								const bool iris = ix >= 0 && iy >= 0 && ix < kWidth &&
 										  iy < kHeight &&
 										  labels[std::size_t(iy) * kWidth + ix];
-								ob.iris_probability_q16[y * ob.roi_width + x] =
-									iris && ob.eye_mask[y * ob.roi_width + x] ? 65535 : 0;
+								target.iris_probability_q16[y * target.roi_width + x] =
+									iris && target.eye_mask[y * target.roi_width + x] ? 65535 : 0;
+							}
+						}
+					};
+					if (!o.oracle_iris)
+						observer->classify(ob);
+					else
+						fill_labels(ob);
+					if (o.compare_iris && !o.oracle_iris) {
+						algo::EyeObservation &lb = *label_obs;
+						lb = ob;
+						fill_labels(lb);
+						const int n = ob.roi_width * ob.roi_height;
+						double sc = 0, scx = 0, scy = 0, sl = 0, slx = 0, sly = 0;
+						for (int k = 0; k < n; ++k) {
+							if (!ob.eye_mask[k])
+								continue;
+							const double x = k % ob.roi_width, y = k / ob.roi_width;
+							const double pc = ob.iris_probability_q16[k] / 65535.0;
+							const double pl = lb.iris_probability_q16[k] / 65535.0;
+							sc += pc;
+							scx += pc * x;
+							scy += pc * y;
+							sl += pl;
+							slx += pl * x;
+							sly += pl * y;
+						}
+						Compare &c = compare[eye];
+						if (sl >= 10.0 && sc > 0.0) {
+							c.map_dx.push_back((scx / sc - slx / sl) / ob.roi_scale);
+							c.map_dy.push_back((scy / sc - sly / sl) / ob.roi_scale);
+							observer->find_pupil(lb);
+							observer->find_pupil(ob);
+							if (lb.pupil_valid && ob.pupil_valid) {
+								c.ms_dx.push_back(ob.pupil_mean_shift.x - true_centre[eye].x);
+								c.ms_dy.push_back(ob.pupil_mean_shift.y - true_centre[eye].y);
+								c.oracle_dx.push_back(lb.pupil_mean_shift.x - true_centre[eye].x);
+								c.oracle_dy.push_back(lb.pupil_mean_shift.y - true_centre[eye].y);
 							}
 						}
 					}
@@ -436,7 +486,7 @@ int run(int argc, char **argv)
 							    neutral, intrinsics, result);
 				gaze_ns += double(now_ns() - t0);
 				++gaze_calls;
-				if (o.oracle_iris)
+				if (o.oracle_iris || o.compare_iris)
 					std::fill(labels.begin(), labels.end(), 0);
 			}
 
@@ -582,6 +632,25 @@ int run(int argc, char **argv)
 			    e.raw_pitch / n_raw, percentile(e.centre_px, 0.5), e.dx / n_px, e.dy / n_px,
 			    percentile(e.refined_px, 0.5), e.closed, e.held, e.outlier);
 	}
+	if (o.compare_iris)
+		for (int eye = 0; eye < 2; ++eye) {
+			const Compare &c = compare[eye];
+			const auto mean = [](const std::vector<double> &v) {
+				double sum = 0.0;
+				for (double x : v)
+					sum += x;
+				return v.empty() ? 0.0 : sum / double(v.size());
+			};
+			std::printf("%s eye, compare-iris: classifier map centroid - label centroid (in o_eye, image px) "
+				    "over %zu eyes: mean dx %+.3f dy %+.3f, median dx %+.3f dy %+.3f; mean-shift "
+				    "centre - true centre over %zu eyes: classifier mean dx %+.3f dy %+.3f median dx "
+				    "%+.3f dy %+.3f, labels mean dx %+.3f dy %+.3f median dx %+.3f dy %+.3f\n",
+				    eye ? "left" : "right", c.map_dx.size(), mean(c.map_dx), mean(c.map_dy),
+				    percentile(c.map_dx, 0.5), percentile(c.map_dy, 0.5), c.ms_dx.size(), mean(c.ms_dx),
+				    mean(c.ms_dy), percentile(c.ms_dx, 0.5), percentile(c.ms_dy, 0.5),
+				    mean(c.oracle_dx), mean(c.oracle_dy), percentile(c.oracle_dx, 0.5),
+				    percentile(c.oracle_dy, 0.5));
+		}
 	std::printf("blink events: %d true, %d detected, %d hit; per-eye closed frames: precision "
 		    "%.3f recall %.3f\n",
 		    events.true_events, events.detected_events, events.hits, eye_p, eye_r);
@@ -595,7 +664,7 @@ int run(int argc, char **argv)
 } // namespace
 
 GAZED_EVAL_SUBCOMMAND("synthetic", "[--sequences N] [--frames N] [--focal PX] [--oracle-iris] "
-		      "[--oracle-landmarks] [--oracle-pupil] [--oracle-radius] "
+		      "[--oracle-landmarks] [--oracle-pupil] [--oracle-radius] [--compare-iris] "
 		      "[--no-failure-handling] "
 		      "[--centre-only|--edge-only]: gaze error, jitter, blinks on synthetic sequences",
 		      run);
