@@ -36,6 +36,10 @@ TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
 	EXPECT_EQ(from_file.tracker.head_pose.calibration_frames,
 		  built_in.tracker.head_pose.calibration_frames);
 	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.focal_px, built_in.tracker.head_pose.focal_px);
+	// The shipped file once kept the paper's 1e-5 after the code moved to 10.
+	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_identity, built_in.tracker.head_pose.w_identity);
+	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_focal, built_in.tracker.head_pose.w_focal);
+	EXPECT_EQ(from_file.tracker.landmark_inits, built_in.tracker.landmark_inits);
 	EXPECT_EQ(from_file.tracker.head_pose.has_principal_point,
 		  built_in.tracker.head_pose.has_principal_point);
 	EXPECT_EQ(from_file.camera_config.buffer_count, built_in.camera_config.buffer_count);
