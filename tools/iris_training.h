@@ -101,4 +101,33 @@ inline algo::ForestModel first_trees(const algo::ForestModel &model, int trees)
 	return out;
 }
 
+// The classifier map's probability-weighted centroid inside o_eye minus that
+// of label(x, y) (ROI pixel, 0..1), in image px; false when the labels weigh
+// less than 10 pixels or the map nothing. A slip of the pixel grid between
+// training and inference would show as the same offset on both sides.
+template <typename Label>
+bool map_centroid_offset(const algo::EyeObservation &obs, Label label, double &dx, double &dy)
+{
+	double sc = 0, scx = 0, scy = 0, sl = 0, slx = 0, sly = 0;
+	for (int y = 0; y < obs.roi_height; ++y)
+		for (int x = 0; x < obs.roi_width; ++x) {
+			const int i = y * obs.roi_width + x;
+			if (!obs.eye_mask[i])
+				continue;
+			const double pc = obs.iris_probability_q16[i] / 65535.0;
+			const double pl = label(x, y);
+			sc += pc;
+			scx += pc * x;
+			scy += pc * y;
+			sl += pl;
+			slx += pl * x;
+			sly += pl * y;
+		}
+	if (!(sl >= 10.0 && sc > 0.0))
+		return false;
+	dx = (scx / sc - slx / sl) / obs.roi_scale;
+	dy = (scy / sc - sly / sl) / obs.roi_scale;
+	return true;
+}
+
 } // namespace gazed::iris_training

@@ -341,25 +341,12 @@ int main(int argc, char **argv)
 			if (trees == o.trees && !t.closed && t.pupil_visible && t.openness > 0.5) {
 				// The map's centroid against the labels' (o_eye), and the
 				// mean shift against the true centre, image px, per side.
-				double sc = 0, scx = 0, scy = 0, sl = 0, slx = 0, sly = 0;
-				for (int y = 0; y < obs->roi_height; ++y)
-					for (int x = 0; x < obs->roi_width; ++x) {
-						const int i = y * obs->roi_width + x;
-						if (!obs->eye_mask[i])
-							continue;
-						const double pc = obs->iris_probability_q16[i] / 65535.0;
-						const double pl = iris_training::label_at(t, *obs, x, y);
-						sc += pc;
-						scx += pc * x;
-						scy += pc * y;
-						sl += pl;
-						slx += pl * x;
-						sly += pl * y;
-					}
 				const int side = t.side == algo::EyeSide::Left;
-				if (sl >= 10.0 && sc > 0.0) {
-					centroid[side].push_back({ (scx / sc - slx / sl) / obs->roi_scale,
-								   (scy / sc - sly / sl) / obs->roi_scale });
+				double dx = 0, dy = 0;
+				if (iris_training::map_centroid_offset(
+					    *obs, [&](int x, int y) { return double(iris_training::label_at(t, *obs, x, y)); },
+					    dx, dy)) {
+					centroid[side].push_back({ dx, dy });
 					if (obs->pupil_valid)
 						shift[side].push_back({ obs->pupil_mean_shift.x - t.pupil_px.x,
 									obs->pupil_mean_shift.y - t.pupil_px.y });

@@ -66,6 +66,7 @@
 #include "daemon/eye_models.h"
 #include "tools/eval/eval_registry.h"
 #include "tools/eyesynth/eye_synth.h"
+#include "tools/iris_training.h"
 
 namespace gazed::eval {
 
@@ -447,25 +448,14 @@ int run(int argc, char **argv)
 						algo::EyeObservation &lb = *label_obs;
 						lb = ob;
 						fill_labels(lb);
-						const int n = ob.roi_width * ob.roi_height;
-						double sc = 0, scx = 0, scy = 0, sl = 0, slx = 0, sly = 0;
-						for (int k = 0; k < n; ++k) {
-							if (!ob.eye_mask[k])
-								continue;
-							const double x = k % ob.roi_width, y = k / ob.roi_width;
-							const double pc = ob.iris_probability_q16[k] / 65535.0;
-							const double pl = lb.iris_probability_q16[k] / 65535.0;
-							sc += pc;
-							scx += pc * x;
-							scy += pc * y;
-							sl += pl;
-							slx += pl * x;
-							sly += pl * y;
-						}
 						Compare &c = compare[eye];
-						if (sl >= 10.0 && sc > 0.0) {
-							c.map_dx.push_back((scx / sc - slx / sl) / ob.roi_scale);
-							c.map_dy.push_back((scy / sc - sly / sl) / ob.roi_scale);
+						double dx = 0, dy = 0;
+						const auto label = [&](int x, int y) {
+							return lb.iris_probability_q16[y * lb.roi_width + x] / 65535.0;
+						};
+						if (iris_training::map_centroid_offset(ob, label, dx, dy)) {
+							c.map_dx.push_back(dx);
+							c.map_dy.push_back(dy);
 							observer->find_pupil(lb);
 							observer->find_pupil(ob);
 							if (lb.pupil_valid && ob.pupil_valid) {
