@@ -201,7 +201,10 @@ void GpioOutputs::update(const algo::FrameResult &result, std::int64_t t_ns)
 }
 
 // Starts a pulse on a trigger and ends it when the timerfd fires; the width
-// is measured between the midpoints of the two set() calls.
+// is measured between the midpoints of the two set() calls. The end is timed
+// from the return of the first set(), when the line has certainly risen, so
+// that a slow set() (seen under emulation: 28 ms) never makes the pulse on
+// the line shorter than pulse_width_ms; a switch input may need the minimum.
 void GpioOutputs::pulse_thread()
 {
 	pollfd fds[3] = { { trigger_fd_, POLLIN, 0 }, { timer_fd_, POLLIN, 0 }, { stop_fd_, POLLIN, 0 } };
@@ -248,10 +251,11 @@ void GpioOutputs::pulse_thread()
 					GAZED_LOG_ERROR("gpio: pulse output: %s", pulse_->last_error().c_str());
 					pulse_busy_ = false;
 				} else {
-					start_ns = (t0 + now_ns()) / 2;
+					const std::int64_t risen_ns = now_ns();
+					start_ns = (t0 + risen_ns) / 2;
 					in_pulse = true;
 					itimerspec spec{};
-					const std::int64_t end = start_ns + width_ns;
+					const std::int64_t end = risen_ns + width_ns;
 					spec.it_value.tv_sec = end / 1000000000;
 					spec.it_value.tv_nsec = end % 1000000000;
 					timerfd_settime(timer_fd_, TFD_TIMER_ABSTIME, &spec, nullptr);
