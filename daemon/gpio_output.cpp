@@ -203,8 +203,9 @@ void GpioOutputs::update(const algo::FrameResult &result, std::int64_t t_ns)
 // Starts a pulse on a trigger and ends it when the timerfd fires; the width
 // is measured between the midpoints of the two set() calls. The end is timed
 // from the return of the first set(), when the line has certainly risen, so
-// that a slow set() (under emulation a pulse came out 15.4 ms short) never makes the pulse on
-// the line shorter than pulse_width_ms; a switch input may need the minimum.
+// that a slow set() never makes the pulse on the line shorter than
+// pulse_width_ms (under emulation one came out 15.4 ms short); a switch input
+// may need the minimum.
 void GpioOutputs::pulse_thread()
 {
 	pollfd fds[3] = { { trigger_fd_, POLLIN, 0 }, { timer_fd_, POLLIN, 0 }, { stop_fd_, POLLIN, 0 } };
