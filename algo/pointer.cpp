@@ -482,12 +482,72 @@ bool Calibrator::finish()
 	return true;
 }
 
+void FixationStabiliser::configure(double radius_px, int frames)
+{
+	radius_px_ = std::max(0.0, radius_px);
+	frames_ = std::max(1, frames);
+	reset();
+}
+
+std::array<double, 2> FixationStabiliser::update(double x, double y, double smooth_x,
+						  double smooth_y)
+{
+	if (!(radius_px_ > 0.0))
+		return { smooth_x, smooth_y };
+	if (n_ == 0) {
+		n_ = 1;
+		sum_x_ = x;
+		sum_y_ = y;
+		outside_ = 0;
+		candidate_n_ = 0;
+		return { x, y };
+	}
+	const double mean_x = sum_x_ / n_, mean_y = sum_y_ / n_;
+	if (std::hypot(x - mean_x, y - mean_y) <= radius_px_) {
+		if (n_ == kMaxSamples) {
+			sum_x_ -= mean_x;
+			sum_y_ -= mean_y;
+			--n_;
+		}
+		sum_x_ += x;
+		sum_y_ += y;
+		++n_;
+		candidate_n_ = 0;
+		outside_ = 0;
+		return { sum_x_ / n_, sum_y_ / n_ };
+	}
+	++outside_;
+	if (candidate_n_ > 0 && std::hypot(x - candidate_x_ / candidate_n_,
+					   y - candidate_y_ / candidate_n_) <= radius_px_) {
+		candidate_x_ += x;
+		candidate_y_ += y;
+		++candidate_n_;
+	} else {
+		candidate_x_ = x;
+		candidate_y_ = y;
+		candidate_n_ = 1;
+	}
+	if (candidate_n_ >= frames_) {
+		n_ = candidate_n_;
+		sum_x_ = candidate_x_;
+		sum_y_ = candidate_y_;
+		candidate_n_ = 0;
+		outside_ = 0;
+		return { sum_x_ / n_, sum_y_ / n_ };
+	}
+	// Moving: follow the filter; a shorter excursion is noise and holds.
+	if (outside_ >= frames_)
+		return { smooth_x, smooth_y };
+	return { mean_x, mean_y };
+}
+
 void Pointer::configure(const PointerConfig &config, const ScreenGeometry &screen)
 {
 	config_ = config;
 	screen_ = screen;
 	filter_x_.configure(config.filter);
 	filter_y_.configure(config.filter);
+	stabiliser_.configure(config.fixation_radius_px, config.fixation_frames);
 	have_output_ = false;
 	dwell_armed_ = false;
 }
@@ -532,6 +592,7 @@ void Pointer::update(const FrameResult &result, const std::array<double, 2> *cal
 		out.on_screen = true;
 		filter_x_.reset();
 		filter_y_.reset();
+		stabiliser_.reset();
 		have_output_ = false;
 		dwell_armed_ = false;
 		return;
@@ -543,8 +604,10 @@ void Pointer::update(const FrameResult &result, const std::array<double, 2> *cal
 		return;
 	}
 	const double t_s = double(t_ns) * 1e-9;
-	const double fx = filter_x_.filter(point.x_px, t_s);
-	const double fy = filter_y_.filter(point.y_px, t_s);
+	const std::array<double, 2> f = stabiliser_.update(point.x_px, point.y_px,
+							    filter_x_.filter(point.x_px, t_s),
+							    filter_y_.filter(point.y_px, t_s));
+	const double fx = f[0], fy = f[1];
 	if (!have_output_ || std::hypot(fx - out_x_, fy - out_y_) > config_.dead_zone_px) {
 		out_x_ = fx;
 		out_y_ = fy;

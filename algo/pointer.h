@@ -148,9 +148,44 @@ private:
 	std::array<Collected, kMaxCalibrationTargets + kMaxValidationTargets> collected_{};
 };
 
+// Fixation stabiliser: while the unsmoothed point stays within radius_px of
+// the current fixation's mean, the output is that mean, so the slow wander
+// a low-pass cannot take out without lag averages out over the fixation.
+// Points outside start a candidate fixation (restarted whenever a point is
+// not within radius_px of the candidate's mean); frames consistent ones make
+// it the fixation. Meanwhile a short excursion (an outlier) holds the mean,
+// and after frames outside the output is the One Euro point, so a head
+// sweep is followed. Fixed size: no allocation.
+class FixationStabiliser {
+public:
+	// radius_px 0: off, update() passes the One Euro point.
+	void configure(double radius_px, int frames);
+	void reset() { n_ = 0; candidate_n_ = 0; outside_ = 0; }
+	// x, y: the unsmoothed point; smooth_x, smooth_y: the One Euro's.
+	std::array<double, 2> update(double x, double y, double smooth_x, double smooth_y);
+	bool fixating() const { return n_ > 0 && outside_ == 0; }
+
+	// The mean forgets samples beyond this many (3 s at 30 fps), so a slow
+	// drift inside the radius is still followed over a long fixation.
+	static constexpr int kMaxSamples = 90;
+
+private:
+	double radius_px_ = 0.0;
+	int frames_ = 4;
+	int n_ = 0;
+	double sum_x_ = 0.0, sum_y_ = 0.0;
+	int candidate_n_ = 0;
+	double candidate_x_ = 0.0, candidate_y_ = 0.0;
+	int outside_ = 0;
+};
+
 struct PointerConfig {
 	PointerSource source = PointerSource::Gaze;
 	OneEuroConfig filter{ 0.8, 0.005, 1.0 };   // over screen px
+	// 0: off; else the stabiliser's radius and the frames that start a new
+	// fixation (docs/POINTER.md: about three times the pointer's jitter).
+	double fixation_radius_px = 0.0;
+	int fixation_frames = 4;
 	double dead_zone_px = 0.0;         // the output holds until the point leaves this
 	double dwell_s = 0.0;              // 0: no dwell click
 	double dwell_radius_px = 50.0;
@@ -178,6 +213,7 @@ private:
 	ScreenGeometry screen_;
 	PointerFit fit_;
 	OneEuroFilter filter_x_, filter_y_;
+	FixationStabiliser stabiliser_;
 	bool have_output_ = false;
 	double out_x_ = 0.0, out_y_ = 0.0;
 	bool dwell_armed_ = false;

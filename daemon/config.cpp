@@ -433,6 +433,8 @@ const std::vector<Key> &keys()
 		{ "pointer", "min_cutoff_hz", number(0.01, 100.0, [](Config &c, double v) { c.pointer.pointer.filter.min_cutoff_hz = v; }) },
 		{ "pointer", "beta", number(0.0, 10.0, [](Config &c, double v) { c.pointer.pointer.filter.beta = v; }) },
 		{ "pointer", "d_cutoff_hz", number(0.01, 100.0, [](Config &c, double v) { c.pointer.pointer.filter.d_cutoff_hz = v; }) },
+		{ "pointer", "fixation_radius_px", number(0.0, 2000.0, [](Config &c, double v) { c.pointer.pointer.fixation_radius_px = v; }) },
+		{ "pointer", "fixation_frames", integer(1, 30, [](Config &c, std::int64_t v) { c.pointer.pointer.fixation_frames = int(v); }) },
 		{ "pointer", "dead_zone_px", number(0.0, 1000.0, [](Config &c, double v) { c.pointer.pointer.dead_zone_px = v; }) },
 		{ "pointer", "dwell_ms", integer(0, 60000, [](Config &c, std::int64_t v) { c.pointer.pointer.dwell_s = double(v) * 1e-3; }) },
 		{ "pointer", "dwell_radius_px", number(1.0, 5000.0, [](Config &c, double v) { c.pointer.pointer.dwell_radius_px = v; }) },

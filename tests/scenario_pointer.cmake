@@ -22,9 +22,10 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
     set_tests_properties(pointer_scenario_${source} PROPERTIES LABELS scenario
       FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
   endforeach()
-  # The head source's jitter is the landmarks' (docs/POINTER.md: 0.56 px per
-  # point on a still head with 9 averaged predictions, 0.57 deg of head yaw),
-  # and the gaze's pitch does not follow the recording closely enough.
-  gazed_known_failing(pointer_scenario_head "test fixations 76 px mean / 124 px max, jitter 41 px, limit 60 / 100 / 8 px")
+  # The head source's fixation error is the head pose's per-pose error
+  # (docs/POINTER.md: 0.73 deg of yaw RMS, about 85 px each degree), its
+  # jitter what the fixation stabiliser leaves of the landmarks' wander; the
+  # gaze's pitch does not follow the recording closely enough.
+  gazed_known_failing(pointer_scenario_head "test fixations 77 px mean / 119 px max, jitter 10.5 px, limit 60 / 100 / 8 px")
   gazed_known_failing(pointer_scenario_gaze "validation 9.72 deg / 392 px, jitter 352 px, limit 2 deg / 75 px / 8 px")
 endif()

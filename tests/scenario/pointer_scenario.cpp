@@ -43,6 +43,9 @@ constexpr int kMinSamples = 5;
 constexpr double kYawPerScreen = -28.0, kPitchPerScreen = 18.0;
 // [tracker] landmark_inits of the head run: 9 averaged landmark predictions.
 constexpr int kHeadLandmarkInits = 9;
+// [pointer] fixation_radius_px of the head run, as README's head pointer
+// example: about three times the unstabilised pointer's jitter.
+constexpr int kHeadFixationRadius = 150;
 
 const std::vector<std::array<double, 2>> kTests = {
 	{ 0.25, 0.5 }, { 0.75, 0.5 }, { 0.5, 0.2 }, { 0.5, 0.8 }, { 0.2, 0.25 }, { 0.8, 0.75 },
@@ -129,9 +132,12 @@ int run(const std::string &dir, const std::string &source)
 	std::filesystem::create_directories(out);
 	std::filesystem::remove(out + "/calibration.txt");
 	// A head pointer is set up with the averaged landmarks (docs/POINTER.md:
-	// the landmarks' jitter is the pointer's).
+	// the landmarks' jitter is the pointer's) and the fixation stabiliser.
 	const std::string tracker =
 		source == "head" ? "[tracker]\nlandmark_inits = " + std::to_string(kHeadLandmarkInits) + "\n"
+				 : "";
+	const std::string stabiliser =
+		source == "head" ? "fixation_radius_px = " + std::to_string(kHeadFixationRadius) + "\n"
 				 : "";
 	std::ofstream(out + "/gazed.toml")
 		<< tracker
@@ -139,7 +145,7 @@ int run(const std::string &dir, const std::string &source)
 		<< "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
 		<< "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
 		<< kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
-		<< int(kCollect * 1000) << "\nmin_samples = " << kMinSamples << "\n";
+		<< int(kCollect * 1000) << "\nmin_samples = " << kMinSamples << "\n" << stabiliser;
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
 				"/gazed.toml --camera replay:" + rec + " --results " + out +
 				"/results.jsonl";

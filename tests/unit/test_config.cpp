@@ -47,6 +47,10 @@ TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
 	EXPECT_EQ(from_file.camera_timeout_ms, built_in.camera_timeout_ms);
 	EXPECT_EQ(from_file.annotate_every, built_in.annotate_every);
 	EXPECT_EQ(from_file.log_level, built_in.log_level);
+	EXPECT_DOUBLE_EQ(from_file.pointer.pointer.fixation_radius_px,
+			 built_in.pointer.pointer.fixation_radius_px);
+	EXPECT_EQ(from_file.pointer.pointer.fixation_frames, built_in.pointer.pointer.fixation_frames);
+	EXPECT_DOUBLE_EQ(from_file.pointer.pointer.dead_zone_px, built_in.pointer.pointer.dead_zone_px);
 }
 
 TEST(Config, ValuesAreApplied)

@@ -314,6 +314,84 @@ TEST(OneEuroFilter, SmoothsFixationsAndPassesSteps)
 	EXPECT_GT(slow, 2 * fast);
 }
 
+namespace {
+
+// A still point with slow wander (a 1 Hz sine of 40 px, out of reach of a
+// low-pass without lag) plus 25 px of frame noise and a 60 px level shift
+// half-way, like the head pointer's on the scenario; then a 600 px move.
+struct StabiliserRun {
+	double jitter = 0.0;        // RMS about the mean over the fixation's last 0.8 s
+	int move_frames = 0;        // until within 50 px of the new position
+	double outlier_shift = 0.0; // output moved by a single 300 px outlier
+};
+
+StabiliserRun run_stabiliser(double radius_px, int frames)
+{
+	const OneEuroConfig euro{ 0.8, 0.005, 1.0 };
+	OneEuroFilter fx, fy;
+	fx.configure(euro);
+	fy.configure(euro);
+	FixationStabiliser stabiliser;
+	stabiliser.configure(radius_px, frames);
+	std::mt19937 rng(11);
+	std::normal_distribution<double> noise(0.0, 25.0);
+	StabiliserRun run;
+	auto step = [&](int i, double x, double y) {
+		const double t = i / 30.0;
+		return stabiliser.update(x, y, fx.filter(x, t), fy.filter(y, t));
+	};
+	std::vector<std::array<double, 2>> still;
+	int i = 0;
+	for (; i < 45; ++i) {
+		const double wander = 40.0 * std::sin(2.0 * M_PI * i / 30.0) + (i >= 22 ? 60.0 : 0.0);
+		const auto out = step(i, 800.0 + wander + noise(rng), 400.0 + noise(rng));
+		if (i >= 21)
+			still.push_back(out);
+	}
+	double mx = 0.0, my = 0.0;
+	for (const auto &p : still) {
+		mx += p[0] / still.size();
+		my += p[1] / still.size();
+	}
+	double sq = 0.0;
+	for (const auto &p : still)
+		sq += (p[0] - mx) * (p[0] - mx) + (p[1] - my) * (p[1] - my);
+	run.jitter = std::sqrt(sq / still.size());
+	// One frame 300 px off: noise, not a move.
+	const auto before = step(i++, 830.0, 400.0);
+	const auto outlier = step(i++, 1130.0, 400.0);
+	run.outlier_shift = std::hypot(outlier[0] - before[0], outlier[1] - before[1]);
+	for (int k = 0; k < 5; ++k)
+		step(i++, 830.0 + noise(rng), 400.0 + noise(rng));
+	run.move_frames = 1000;
+	for (int k = 0; k < 30; ++k) {
+		const auto out = step(i++, 1430.0 + noise(rng), 400.0 + noise(rng));
+		if (std::hypot(out[0] - 1430.0, out[1] - 400.0) < 50.0) {
+			run.move_frames = k + 1;
+			break;
+		}
+	}
+	return run;
+}
+
+} // namespace
+
+TEST(FixationStabiliser, AveragesTheWanderOfAFixationAndFollowsAMove)
+{
+	const StabiliserRun off = run_stabiliser(0.0, 4);
+	const StabiliserRun on = run_stabiliser(150.0, 4);
+	std::printf("fixation jitter %.1f px with the One Euro filter alone, %.1f px stabilised "
+		    "(radius 150 px, 4 frames); a 600 px move within 50 px after %d / %d frames; "
+		    "a 300 px outlier moves the output %.1f / %.1f px\n",
+		    off.jitter, on.jitter, off.move_frames, on.move_frames, off.outlier_shift,
+		    on.outlier_shift);
+	EXPECT_GT(off.jitter, 15.0);    // the wander gets through the filter
+	EXPECT_LT(on.jitter, 0.4 * off.jitter);
+	EXPECT_LT(on.outlier_shift, 1.0);   // held: one frame is no new fixation
+	EXPECT_GT(off.outlier_shift, 10.0);
+	EXPECT_LE(on.move_frames, 6);   // 200 ms at 30 fps: the new fixation's mean
+}
+
 TEST(Pointer, DeadZoneAndDwellClick)
 {
 	User user;
@@ -428,6 +506,7 @@ TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
 	std::string error;
 	ASSERT_TRUE(gazed::daemon::parse_config("[pointer]\nenabled = true\nsource = \"head\"\n"
 						"targets = 9\ndwell_ms = 800\nbeta = 0.01\n"
+						"fixation_radius_px = 150\nfixation_frames = 5\n"
 						"calibrate_field = \"eyes.closed\"\n",
 						"p.toml", config, error))
 		<< error;
@@ -436,6 +515,14 @@ TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
 	EXPECT_EQ(config.pointer.calibration.targets, 9);
 	EXPECT_NEAR(config.pointer.pointer.dwell_s, 0.8, 1e-9);
 	EXPECT_EQ(config.pointer.calibrate_field, "eyes.closed");
+	EXPECT_DOUBLE_EQ(config.pointer.pointer.fixation_radius_px, 150.0);
+	EXPECT_EQ(config.pointer.pointer.fixation_frames, 5);
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\nfixation_frames = 0\n", "p.toml",
+						 config, error));
+	EXPECT_NE(error.find("pointer.fixation_frames"), std::string::npos) << error;
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\nfixation_radius_px = -1\n", "p.toml",
+						 config, error));
+	EXPECT_NE(error.find("pointer.fixation_radius_px"), std::string::npos) << error;
 	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\nsource = \"nose\"\n", "p.toml", config,
 						 error));
 	EXPECT_NE(error.find("p.toml:2: key 'pointer.source'"), std::string::npos) << error;
