@@ -163,7 +163,6 @@ public:
 	void reset() { n_ = 0; candidate_n_ = 0; outside_ = 0; }
 	// x, y: the unsmoothed point; smooth_x, smooth_y: the One Euro's.
 	std::array<double, 2> update(double x, double y, double smooth_x, double smooth_y);
-	bool fixating() const { return n_ > 0 && outside_ == 0; }
 
 	// The mean forgets samples beyond this many (3 s at 30 fps), so a slow
 	// drift inside the radius is still followed over a long fixation.

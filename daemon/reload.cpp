@@ -86,8 +86,8 @@ bool same(const PointerSettings &a, const PointerSettings &b)
 			a.calibrate_on_button) ==
 		       std::tie(b.enabled, b.calibration_file, b.calibrate_on_start, b.calibrate_field,
 				b.calibrate_on_button) &&
-	       std::tie(p.source, p.fixation_radius_px, p.fixation_frames, p.dead_zone_px, p.dwell_s,
-			p.dwell_radius_px, p.click_s, p.joystick_source, p.joystick_gain,
+	       std::tie(p.source, p.fixation_radius_px, p.fixation_frames, p.dead_zone_px,
+			p.dwell_s, p.dwell_radius_px, p.click_s, p.joystick_source, p.joystick_gain,
 			p.joystick_dead_zone_deg) ==
 		       std::tie(q.source, q.fixation_radius_px, q.fixation_frames, q.dead_zone_px,
 				q.dwell_s, q.dwell_radius_px, q.click_s, q.joystick_source,

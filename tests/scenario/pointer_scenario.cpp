@@ -137,7 +137,8 @@ int run(const std::string &dir, const std::string &source)
 		source == "head" ? "[tracker]\nlandmark_inits = " + std::to_string(kHeadLandmarkInits) + "\n"
 				 : "";
 	const std::string stabiliser =
-		source == "head" ? "fixation_radius_px = " + std::to_string(kHeadFixationRadius) + "\n"
+		source == "head" ? "fixation_radius_px = " + std::to_string(kHeadFixationRadius) +
+					   "\n"
 				 : "";
 	std::ofstream(out + "/gazed.toml")
 		<< tracker

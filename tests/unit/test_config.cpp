@@ -49,8 +49,10 @@ TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
 	EXPECT_EQ(from_file.log_level, built_in.log_level);
 	EXPECT_DOUBLE_EQ(from_file.pointer.pointer.fixation_radius_px,
 			 built_in.pointer.pointer.fixation_radius_px);
-	EXPECT_EQ(from_file.pointer.pointer.fixation_frames, built_in.pointer.pointer.fixation_frames);
-	EXPECT_DOUBLE_EQ(from_file.pointer.pointer.dead_zone_px, built_in.pointer.pointer.dead_zone_px);
+	EXPECT_EQ(from_file.pointer.pointer.fixation_frames,
+		  built_in.pointer.pointer.fixation_frames);
+	EXPECT_DOUBLE_EQ(from_file.pointer.pointer.dead_zone_px,
+			 built_in.pointer.pointer.dead_zone_px);
 }
 
 TEST(Config, ValuesAreApplied)

@@ -343,7 +343,8 @@ StabiliserRun run_stabiliser(double radius_px, int frames)
 	std::vector<std::array<double, 2>> still;
 	int i = 0;
 	for (; i < 45; ++i) {
-		const double wander = 40.0 * std::sin(2.0 * M_PI * i / 30.0) + (i >= 22 ? 60.0 : 0.0);
+		const double wander =
+			40.0 * std::sin(2.0 * M_PI * i / 30.0) + (i >= 22 ? 60.0 : 0.0);
 		const auto out = step(i, 800.0 + wander + noise(rng), 400.0 + noise(rng));
 		if (i >= 21)
 			still.push_back(out);
@@ -390,6 +391,56 @@ TEST(FixationStabiliser, AveragesTheWanderOfAFixationAndFollowsAMove)
 	EXPECT_LT(on.outlier_shift, 1.0);   // held: one frame is no new fixation
 	EXPECT_GT(off.outlier_shift, 10.0);
 	EXPECT_LE(on.move_frames, 6);   // 200 ms at 30 fps: the new fixation's mean
+}
+
+// The Pointer's own path: fixation_radius_px switches the stabiliser on
+// after the One Euro filter, a calibration's target frames restart it.
+TEST(Pointer, FixationRadiusStabilisesTheOutput)
+{
+	auto run = [](double radius_px, double &jitter, int &move_frames) {
+		User user;
+		user.noise_deg = 1.0;   // about 40 px a frame
+		PointerConfig pc;
+		pc.fixation_radius_px = radius_px;
+		Pointer pointer;
+		pointer.configure(pc, user.screen);
+		pointer.set_fit(known_map());
+		std::int64_t t = 0;
+		PointerResult out;
+		const std::array<double, 2> target{ 100.0, 100.0 };
+		for (int f = 0; f < 10; ++f, t += kFrameNs)
+			pointer.update(user.frame(t, 800.0, 400.0), &target, out);
+		double sx = 0.0, sy = 0.0, sq = 0.0;
+		std::vector<std::array<double, 2>> still;
+		for (int f = 0; f < 60; ++f, t += kFrameNs) {
+			pointer.update(user.frame(t, 800.0, 400.0), nullptr, out);
+			if (f >= 30)
+				still.push_back({ out.x_px, out.y_px });
+		}
+		for (const auto &p : still) {
+			sx += p[0] / still.size();
+			sy += p[1] / still.size();
+		}
+		for (const auto &p : still)
+			sq += (p[0] - sx) * (p[0] - sx) + (p[1] - sy) * (p[1] - sy);
+		jitter = std::sqrt(sq / still.size());
+		move_frames = 1000;
+		for (int f = 0; f < 30; ++f, t += kFrameNs) {
+			pointer.update(user.frame(t, 1400.0, 400.0), nullptr, out);
+			if (std::hypot(out.x_px - 1400.0, out.y_px - 400.0) < 50.0) {
+				move_frames = f + 1;
+				break;
+			}
+		}
+	};
+	double off = 0.0, on = 0.0;
+	int off_frames = 0, on_frames = 0;
+	run(0.0, off, off_frames);
+	run(150.0, on, on_frames);
+	std::printf("pointer jitter %.1f px, %.1f px with fixation_radius_px 150; a 600 px move "
+		    "within 50 px after %d / %d frames\n", off, on, off_frames, on_frames);
+	EXPECT_LT(on, 0.5 * off);
+	EXPECT_LE(on_frames, 6);
 }
 
 TEST(Pointer, DeadZoneAndDwellClick)
