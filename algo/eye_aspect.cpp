@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace gazed::algo {
 
@@ -25,18 +26,22 @@ bool check_eye_aspect_config(const EyeAspectConfig &config, std::string &error)
 		error = "eye stage: ear_closed_ratio must be between 0 and 1";
 		return false;
 	}
-	if (config.baseline_frames < 1 || config.baseline_frames > kEarBaselineCapacity) {
+	if (config.baseline_frames < 1 || config.baseline_frames > kOpenBaselineCapacity) {
 		error = "eye stage: ear_baseline_frames must be between 1 and " +
-			std::to_string(kEarBaselineCapacity);
+			std::to_string(kOpenBaselineCapacity);
+		return false;
+	}
+	if (!(config.iris_closed_ratio > 0.0f && config.iris_closed_ratio < 1.0f)) {
+		error = "eye stage: iris_closed_ratio must be between 0 and 1";
 		return false;
 	}
 	if (config.baseline_min_frames < 1 || config.baseline_min_frames > config.baseline_frames) {
-		error = "eye stage: the EAR baseline's minimum frames must be between 1 and "
+		error = "eye stage: the open-eye baselines' minimum frames must be between 1 and "
 			"ear_baseline_frames";
 		return false;
 	}
 	if (!(config.baseline_quantile >= 0.0f && config.baseline_quantile <= 1.0f)) {
-		error = "eye stage: the EAR baseline quantile must be between 0 and 1";
+		error = "eye stage: the open-eye baseline quantile must be between 0 and 1";
 		return false;
 	}
 	return true;
@@ -53,9 +58,27 @@ float eye_aspect_ratio(const std::array<Point2f, kEyeLandmarkCount> &p)
 	return (distance(p[1], p[5]) + distance(p[2], p[4])) / (2.0f * width);
 }
 
-float ear_open_probability(float ratio, float closed_ratio)
+float iris_area(const EyeObservation &obs, float eye_width_px)
 {
-	return logistic((ratio - closed_ratio) / kEarRatioScale);
+	const float width_roi = eye_width_px * obs.roi_scale;
+	if (!obs.valid || !(width_roi > 1e-3f))
+		return -1.0f;
+	const int n = obs.roi_width * obs.roi_height;
+	std::uint64_t mass_q16 = 0;
+	for (int i = 0; i < n; ++i)
+		if (obs.eye_mask[i])
+			mass_q16 += obs.iris_probability_q16[i];
+	return float(double(mass_q16) / 65536.0 / (double(width_roi) * width_roi));
+}
+
+float iris_relative(float ratio, float other_ratio)
+{
+	return ratio >= 0.0f && other_ratio > 0.0f ? ratio / other_ratio : -1.0f;
+}
+
+float ratio_open_probability(float ratio, float closed_ratio)
+{
+	return logistic((ratio - closed_ratio) / kOpenRatioScale);
 }
 
 float fuse_open_probabilities(float forest_open, float ear_open)
@@ -63,27 +86,27 @@ float fuse_open_probabilities(float forest_open, float ear_open)
 	return logistic(logit(forest_open) + logit(ear_open));
 }
 
-void EarBaseline::configure(int capacity, int min_frames, float quantile)
+void OpenEyeBaseline::configure(int capacity, int min_frames, float quantile)
 {
-	capacity_ = std::clamp(capacity, 1, kEarBaselineCapacity);
+	capacity_ = std::clamp(capacity, 1, kOpenBaselineCapacity);
 	min_frames_ = std::clamp(min_frames, 1, capacity_);
 	quantile_ = std::clamp(quantile, 0.0f, 1.0f);
 	reset();
 }
 
-void EarBaseline::reset()
+void OpenEyeBaseline::reset()
 {
 	count_ = 0;
 	next_ = 0;
 	value_ = 0.0f;
 }
 
-void EarBaseline::add(float ear)
+void OpenEyeBaseline::add(float value)
 {
-	ring_[next_] = ear;
+	ring_[next_] = value;
 	next_ = (next_ + 1) % capacity_;
 	count_ = std::min(count_ + 1, capacity_);
-	// A selection over at most kEarBaselineCapacity floats: cheap enough per
+	// A selection over at most kOpenBaselineCapacity floats: cheap enough per
 	// frame, and nothing to keep sorted.
 	std::copy_n(ring_.begin(), count_, scratch_.begin());
 	const int k = std::clamp(int(std::lround(quantile_ * float(count_ - 1))), 0, count_ - 1);
@@ -97,25 +120,60 @@ void EyeOpennessFusion::configure(const EyeAspectConfig &config, float closed_th
 	closed_threshold_ = closed_threshold;
 	baseline_.configure(config.baseline_frames, config.baseline_min_frames,
 			    config.baseline_quantile);
+	iris_baseline_.configure(config.baseline_frames, config.baseline_min_frames,
+				 config.baseline_quantile);
 }
 
-EyeOpenness EyeOpennessFusion::update(float forest_open, float ear)
+float EyeOpennessFusion::iris_ratio(float iris) const
+{
+	if (!(iris >= 0.0f) || !iris_baseline_.ready() || !(iris_baseline_.value() > 0.0f))
+		return -1.0f;
+	return iris / iris_baseline_.value();
+}
+
+EyeOpenness EyeOpennessFusion::decide(float forest_open, float ear, float iris,
+				      float iris_relative) const
 {
 	EyeOpenness out;
 	out.forest_open = forest_open;
 	out.open = forest_open;
 	out.ear = ear;
-	if (!config_.enabled || !(ear >= 0.0f))
-		return out;
-	const bool ready = baseline_.ready() && baseline_.value() > 0.0f;
-	if (ready) {
+	out.iris_area = iris;
+	out.iris_ratio = std::max(iris_ratio(iris), 0.0f);
+	float log_odds = logit(forest_open);
+	if (config_.enabled && ear >= 0.0f && baseline_.ready() && baseline_.value() > 0.0f) {
 		out.ear_ratio = ear / baseline_.value();
-		out.open = fuse_open_probabilities(
-			forest_open, ear_open_probability(out.ear_ratio, config_.closed_ratio));
+		log_odds += logit(ratio_open_probability(out.ear_ratio, config_.closed_ratio));
 		out.fused = true;
 	}
-	if (out.open >= closed_threshold_)
-		baseline_.add(ear);
+	if (config_.iris_enabled && iris_relative >= 0.0f) {
+		out.iris_relative = iris_relative;
+		// Evidence of one eye closing only: two irises alike say nothing
+		// about whether both lids are shut.
+		log_odds += std::min(0.0f, logit(ratio_open_probability(iris_relative,
+									 config_.iris_closed_ratio)));
+		out.iris_fused = true;
+	}
+	if (out.fused || out.iris_fused)
+		out.open = logistic(log_odds);
+	return out;
+}
+
+EyeOpenness EyeOpennessFusion::preview(float forest_open, float ear) const
+{
+	return decide(forest_open, ear, -1.0f, -1.0f);
+}
+
+EyeOpenness EyeOpennessFusion::update(float forest_open, float ear, float iris,
+				      float iris_relative)
+{
+	const EyeOpenness out = decide(forest_open, ear, iris, iris_relative);
+	if (out.open >= closed_threshold_) {
+		if (config_.enabled && ear >= 0.0f)
+			baseline_.add(ear);
+		if (config_.iris_enabled && iris >= 0.0f)
+			iris_baseline_.add(iris);
+	}
 	return out;
 }
 

@@ -1,21 +1,32 @@
-// Eyelid geometry for the eye stage's closed decision (docs/EYE_PIPELINE.md,
-// "Closed decision: forest and eyelid geometry"). The eye-close forest alone
-// is fragile on real-looking closed lids (trained on synthetic eyes only), so
-// its P(open) is fused with the eye aspect ratio of the six eye landmarks
-// (EAR, Soukupova & Cech 2016), which falls sharply when the landmark
-// tracker follows the lids shut:
-//   - ear = (|p1 - p5| + |p2 - p4|) / (2 |p0 - p3|), dlib order (0-based);
-//   - ratio = ear / baseline, where the baseline is a high quantile of this
-//     person's recent open-eye EARs (fixed-capacity ring; reset when the face
-//     is lost or the user changes), because open EARs differ from person to
-//     person (0.2..0.35) and with head pose far more than a blink's drop;
-//   - P_ear(open) = logistic((ratio - closed_ratio) / kEarRatioScale);
-//   - the fused P(open) adds the two log-odds (independent evidence), each
+// Eyelid geometry and iris visibility for the eye stage's closed decision
+// (docs/EYE_PIPELINE.md, "Closed decision"). The eye-close forest alone is
+// fragile on real-looking closed lids (trained on synthetic eyes only), so its
+// P(open) is fused with two measures of this person's eye against its own
+// open-eye baseline:
+//   - the eye aspect ratio of the six eye landmarks (EAR, Soukupova & Cech
+//     2016), which falls when the landmark tracker follows the lids shut:
+//     ear = (|p1 - p5| + |p2 - p4|) / (2 |p0 - p3|), dlib order (0-based);
+//   - the iris area: the iris classifier's probability mass inside the
+//     eyelid region, per squared eye width. A closed lid shows skin where the
+//     iris was, even when the landmarks do not follow one lid closing alone
+//     (a wink: the landmark model couples the two eyes). It enters as the
+//     eye's iris ratio over the other eye's, because looking down or far to
+//     the side shrinks both eyes' iris areas alike and would otherwise add
+//     to the lids' drop as if it were independent evidence of a closure. It
+//     only ever argues for closed: two irises alike say nothing about
+//     whether both lids are shut;
+//   - ratio = measure / baseline, where the baseline is a high quantile of
+//     this person's recent open-eye measures (fixed-capacity ring; reset when
+//     the face is lost or the user changes), because open-eye values differ
+//     from person to person (EAR 0.2..0.35) and with head pose far more than
+//     a blink's drop;
+//   - P(open) of a measure = logistic((ratio - closed_ratio) / kOpenRatioScale);
+//   - the fused P(open) adds the log-odds (independent evidence), each
 //     probability clamped to [kFusionClamp, 1 - kFusionClamp]: a confident
 //     forest still vetoes a geometric closure it does not see (looking down
 //     lowers the lid) and confirms a closure the geometry only half sees.
-// Until the baseline holds baseline_min_frames EARs the fused P(open) is the
-// forest's alone. No allocation, no exceptions.
+// Until a baseline holds baseline_min_frames values its measure takes no
+// part. No allocation, no exceptions.
 #pragma once
 
 #include <array>
@@ -26,18 +37,20 @@
 
 namespace gazed::algo {
 
-inline constexpr int kEarBaselineCapacity = 256;
-// Width of the geometry's logistic in ratio units: from 0.5 at closed_ratio
-// to 0.9 at closed_ratio + 0.18.
-inline constexpr float kEarRatioScale = 0.08f;
+inline constexpr int kOpenBaselineCapacity = 256;
+// Width of a measure's logistic in ratio units: from 0.5 at closed_ratio to
+// 0.9 at closed_ratio + 0.18.
+inline constexpr float kOpenRatioScale = 0.08f;
 inline constexpr float kFusionClamp = 0.02f;
 
 struct EyeAspectConfig {
-	bool enabled = true;            // false: the forest's P(open) alone
+	bool enabled = true;            // false: no EAR in the decision
 	float closed_ratio = 0.75f;     // ear / baseline where the geometry alone says 0.5
-	int baseline_frames = 90;       // open-eye EARs kept (3 s at 30 fps)
-	int baseline_min_frames = 10;   // before that, the forest alone
-	float baseline_quantile = 0.8f; // of the kept EARs: robust to a few closed ones
+	bool iris_enabled = true;       // false: no iris area in the decision
+	float iris_closed_ratio = 0.75f; // iris ratio over the other eye's where it alone says 0.5
+	int baseline_frames = 90;       // open-eye values kept per measure (3 s at 30 fps)
+	int baseline_min_frames = 10;   // before that, the measure takes no part
+	float baseline_quantile = 0.8f; // of the kept values: robust to a few closed ones
 };
 
 bool check_eye_aspect_config(const EyeAspectConfig &config, std::string &error);
@@ -46,27 +59,36 @@ bool check_eye_aspect_config(const EyeAspectConfig &config, std::string &error);
 // coincide or a point is not finite.
 float eye_aspect_ratio(const std::array<Point2f, kEyeLandmarkCount> &eye_landmarks);
 
-// P(open) of the geometry alone for ratio = ear / baseline.
-float ear_open_probability(float ratio, float closed_ratio);
+// The iris area of an observation (algo/eye_observation.h): the iris
+// probability mass inside o_eye per squared eye width (eye_width_px: the
+// landmark corners' distance in image px); -1 when not valid.
+float iris_area(const EyeObservation &observation, float eye_width_px);
+
+// One eye's iris ratio over the other eye's (EyeOpennessFusion::iris_ratio()
+// of each); -1 unless both are known and the other's is above 0.
+float iris_relative(float ratio, float other_ratio);
+
+// P(open) of one measure alone for ratio = measure / baseline.
+float ratio_open_probability(float ratio, float closed_ratio);
 
 // The log-odds sum of two P(open), each clamped to [kFusionClamp,
 // 1 - kFusionClamp].
 float fuse_open_probabilities(float forest_open, float ear_open);
 
-// The running open-eye EAR baseline of one eye: the last `capacity` EARs
-// added, their `quantile`, valid from `min_frames` on.
-class EarBaseline {
+// The running open-eye baseline of one measure of one eye: the last
+// `capacity` values added, their `quantile`, valid from `min_frames` on.
+class OpenEyeBaseline {
 public:
 	void configure(int capacity, int min_frames, float quantile);
 	void reset();
-	void add(float ear);
+	void add(float value);
 	bool ready() const { return count_ >= min_frames_; }
 	float value() const { return value_; }
 	int count() const { return count_; }
 
 private:
-	std::array<float, kEarBaselineCapacity> ring_{};
-	std::array<float, kEarBaselineCapacity> scratch_{};
+	std::array<float, kOpenBaselineCapacity> ring_{};
+	std::array<float, kOpenBaselineCapacity> scratch_{};
 	int capacity_ = 90;
 	int min_frames_ = 10;
 	float quantile_ = 0.8f;
@@ -81,7 +103,11 @@ struct EyeOpenness {
 	float forest_open = 0.5f;   // the eye-close forest's P(open)
 	float ear = -1.0f;          // this frame's EAR; -1 none
 	float ear_ratio = 0.0f;     // ear / baseline; 0 until the baseline is ready
+	float iris_area = -1.0f;    // this frame's iris area; -1 none (eye not observed)
+	float iris_ratio = 0.0f;    // iris area / baseline; 0 until the baseline is ready
+	float iris_relative = -1.0f; // iris_ratio over the other eye's; -1 none
 	bool fused = false;         // the geometry took part
+	bool iris_fused = false;    // the iris area took part
 };
 
 // Per eye: keeps the baseline, fuses each frame.
@@ -89,21 +115,41 @@ class EyeOpennessFusion {
 public:
 	void configure(const EyeAspectConfig &config, float closed_threshold);
 	// Forget the baseline (face lost, new user).
-	void reset() { baseline_.reset(); }
+	void reset()
+	{
+		baseline_.reset();
+		iris_baseline_.reset();
+	}
 
-	// forest_open: the forest's P(open); ear: eye_aspect_ratio() (-1 none).
-	// An EAR joins the baseline when the frame is judged open: by the fused
-	// P(open) once the baseline is ready, by the forest's while it fills (a
-	// face found with its eyes shut must not make a closed lid the baseline;
-	// the quantile tolerates the few closed frames the forest lets through).
-	EyeOpenness update(float forest_open, float ear);
+	// This frame's decision without learning from it: whether the eye is
+	// worth observing before its iris area is known.
+	EyeOpenness preview(float forest_open, float ear) const;
 
-	const EarBaseline &baseline() const { return baseline_; }
+	// iris_area / baseline; -1 while the baseline fills or without an area.
+	float iris_ratio(float iris_area) const;
+
+	// forest_open: the forest's P(open); ear: eye_aspect_ratio() (-1 none);
+	// iris_area: iris_area() of this frame's observation (-1: not observed);
+	// iris_relative: iris_ratio() of this eye over the other eye's (-1: not
+	// both known). Each measure joins its baseline when the frame is judged
+	// open by the fused P(open) (while the baselines fill: by the forest's;
+	// a face found with its eyes shut must not make a closed lid the
+	// baseline; the quantile tolerates the few closed frames the forest lets
+	// through).
+	EyeOpenness update(float forest_open, float ear, float iris_area = -1.0f,
+			   float iris_relative = -1.0f);
+
+	const OpenEyeBaseline &baseline() const { return baseline_; }
+	const OpenEyeBaseline &iris_baseline() const { return iris_baseline_; }
 
 private:
+	EyeOpenness decide(float forest_open, float ear, float iris_area,
+			   float iris_relative) const;
+
 	EyeAspectConfig config_;
 	float closed_threshold_ = 0.5f;
-	EarBaseline baseline_;
+	OpenEyeBaseline baseline_;
+	OpenEyeBaseline iris_baseline_;
 };
 
 } // namespace gazed::algo

@@ -119,26 +119,43 @@ void EyeStage::process(const GrayImageView &image, const HeadPoseEstimator &head
 	camera.focal_px = out.head.focal_px;
 
 	std::array<float, 2> open{ 1.0f, 1.0f };
+	std::array<float, 2> forest_open{ 1.0f, 1.0f }, ear{ -1.0f, -1.0f }, area{ -1.0f, -1.0f };
 	for (int eye = 0; eye < 2; ++eye) {
 		const std::array<Point2f, kEyeLandmarkCount> points = eye_landmarks(out, eye);
-		openness_[eye] = EyeOpenness{};
-		openness_[eye].open = openness_[eye].forest_open = 1.0f;
+		bool look = true;
 		if (close_) {
-			openness_[eye] = fusion_[eye].update(
-				close_->open_probability(image, points, kSides[eye]),
-				eye_aspect_ratio(points));
-			open[eye] = openness_[eye].open;
+			forest_open[eye] = close_->open_probability(image, points, kSides[eye]);
+			ear[eye] = eye_aspect_ratio(points);
+			// An eye already closed on the forest and the lids is held
+			// without looking at it.
+			look = !(config_.failure_handling &&
+				 fusion_[eye].preview(forest_open[eye], ear[eye]).open <
+					 config_.closed_threshold);
 		}
 		obs_[eye].valid = false;
 		obs_[eye].pupil_valid = false;
-		// A closed eye is held without looking at it.
-		if (!(config_.failure_handling && open[eye] < config_.closed_threshold))
-			observer_.observe(image, points, kSides[eye], obs_[eye]);
+		if (!look)
+			continue;
+		observer_.observe(image, points, kSides[eye], obs_[eye]);
+		area[eye] = iris_area(obs_[eye], std::hypot(points[3].x - points[0].x,
+							    points[3].y - points[0].y));
+	}
+	const std::array<float, 2> ratio{ fusion_[0].iris_ratio(area[0]),
+					  fusion_[1].iris_ratio(area[1]) };
+	for (int eye = 0; eye < 2; ++eye) {
+		openness_[eye] = EyeOpenness{};
+		openness_[eye].open = openness_[eye].forest_open = 1.0f;
+		if (!close_)
+			continue;
+		openness_[eye] = fusion_[eye].update(forest_open[eye], ear[eye], area[eye],
+						     iris_relative(ratio[eye], ratio[1 - eye]));
+		open[eye] = openness_[eye].open;
 	}
 	process_observations({ &obs_[0], &obs_[1] }, open, neutral, camera, out);
 	for (int eye = 0; eye < 2; ++eye) {
 		out.eyes[eye].forest_open = openness_[eye].forest_open;
 		out.eyes[eye].ear_ratio = openness_[eye].ear_ratio;
+		out.eyes[eye].iris_ratio = openness_[eye].iris_ratio;
 	}
 	last_ns_ = clock_ ? clock_->now_ns() - t0 : 0;
 }

@@ -41,10 +41,11 @@ enum class TrackState : std::uint8_t {
 // the person looks: looking into the camera is about (0, 0, -1).
 struct EyeResult {
 	bool observed = false;                 // the eye stage ran on this eye
-	float open = 0.0f;                     // P(open): forest fused with eyelid geometry
+	float open = 0.0f;                     // P(open): forest fused with eyelid geometry and iris area
 	bool closed = false;                   // open < eyes.closed_threshold
 	float forest_open = 0.0f;              // the eye-close forest's own P(open)
 	float ear_ratio = 0.0f;                // eye aspect ratio / open baseline; 0 none
+	float iris_ratio = 0.0f;               // iris area / open baseline (algo/eye_aspect.h); 0 none
 	bool valid = false;                    // gaze and pupil hold a value (measured or held)
 	bool held = false;                     // the previous state, kept on a failure
 	bool outlier = false;                  // the two-eye constraint rejected this frame's estimate

@@ -57,6 +57,8 @@ algo::EyeStageConfig eye_stage_config(const EyesConfig &config, const EyeModels 
 	out.aspect.enabled = config.ear_fusion;
 	out.aspect.closed_ratio = config.ear_closed_ratio;
 	out.aspect.baseline_frames = config.ear_baseline_frames;
+	out.aspect.iris_enabled = config.iris_fusion;
+	out.aspect.iris_closed_ratio = config.iris_closed_ratio;
 	out.failure_handling = config.failure_handling;
 	out.calibration.frames = config.calibration_frames;
 	return out;

@@ -24,11 +24,13 @@ struct EyesConfig {
 	std::string eye_close_model = default_models_dir() + "/eye-close.gzforest";
 	std::string binocular_model = default_models_dir() + "/binocular.gzkmeans";
 	float closed_threshold = 0.5f;
-	// The forest fused with the eyelid landmarks' eye aspect ratio
-	// (algo/eye_aspect.h).
+	// The forest fused with the eyelid landmarks' eye aspect ratio and the
+	// iris area (algo/eye_aspect.h).
 	bool ear_fusion = true;
 	float ear_closed_ratio = 0.75f;
-	int ear_baseline_frames = 90;
+	int ear_baseline_frames = 90;          // both measures' open-eye baselines
+	bool iris_fusion = true;
+	float iris_closed_ratio = 0.75f;
 	bool failure_handling = true;
 	int calibration_frames = 20;
 };

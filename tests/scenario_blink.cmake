@@ -16,10 +16,4 @@ if(TARGET gazed-make-sequence)
     set_tests_properties(blink_scenario_${case} PROPERTIES LABELS scenario
       SKIP_RETURN_CODE ${GAZED_SKIP_CODE} TIMEOUT 600)
   endforeach()
-  # The right wink is missed: the landmarks barely follow one eye closing
-  # (EAR / open baseline median 0.76 on the winking eye, 0.79 on the open
-  # one) and the eye-close model is at P(open) ~0.56 on that closed lid
-  # (docs/BLINK_SWITCH.md).
-  gazed_known_failing(blink_scenario_WinksAndDoubleBlinksToldApart
-    "the eye stage misses the right wink (seen closed on 5 of its 15 closed frames)")
 endif()

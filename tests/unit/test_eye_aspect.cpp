@@ -1,8 +1,10 @@
-// The eye stage's closed decision from the eye-close forest and the eyelid
-// geometry (algo/eye_aspect.h): the eye aspect ratio, the per-person open-eye
-// baseline (quantile, fixed capacity, what joins it, reset) and the fusion
-// (the geometry decides a closure the forest only half sees, a confident
-// forest vetoes or confirms). No allocation per frame.
+// The eye stage's closed decision from the eye-close forest, the eyelid
+// geometry and the iris area (algo/eye_aspect.h): the eye aspect ratio, the
+// iris area of an observation, the per-person open-eye baselines (quantile,
+// fixed capacity, what joins them, reset) and the fusion (the geometry
+// decides a closure the forest only half sees, a confident forest vetoes or
+// confirms, one eye's iris gone against the other's closes a wink the lids
+// do not show, both irises shrinking alike does not). No allocation per frame.
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -69,7 +71,7 @@ TEST(EyeAspect, RatioOfSixLandmarks)
 
 TEST(EyeAspect, BaselineIsAHighQuantileOfTheLastFrames)
 {
-	EarBaseline b;
+	OpenEyeBaseline b;
 	b.configure(50, 10, 0.8f);
 	for (int i = 0; i < 9; ++i)
 		b.add(0.30f);
@@ -198,6 +200,107 @@ TEST(EyeAspect, DisabledIsTheForestAlone)
 	EXPECT_EQ(o.open, 0.52f);
 }
 
+// An observation whose o_eye is a w x h block of the ROI with the iris
+// probability p inside an r x r square of it.
+EyeObservation observation(int w, int h, int r, float p, float roi_scale)
+{
+	EyeObservation obs;
+	obs.valid = true;
+	obs.roi_width = w + 4;
+	obs.roi_height = h + 4;
+	obs.roi_scale = roi_scale;
+	for (int y = 0; y < h; ++y)
+		for (int x = 0; x < w; ++x) {
+			const int i = (y + 2) * obs.roi_width + x + 2;
+			obs.eye_mask[i] = 1;
+			obs.iris_probability_q16[i] = x < r && y < r ? std::uint16_t(p * 65535.0f) : 0;
+		}
+	// Outside o_eye the map does not count.
+	obs.iris_probability_q16[0] = 65535;
+	return obs;
+}
+
+TEST(EyeAspect, IrisAreaIsTheMassBetweenTheLidsPerSquaredEyeWidth)
+{
+	// 10 x 10 ROI px of iris at P 1; the eye 20 image px wide at 2 ROI px per
+	// image px is 40 ROI px wide: 100 / 1600.
+	EXPECT_NEAR(iris_area(observation(40, 16, 10, 1.0f, 2.0f), 20.0f), 100.0f / 1600.0f, 1e-4f);
+	EXPECT_NEAR(iris_area(observation(40, 16, 10, 0.5f, 2.0f), 20.0f), 50.0f / 1600.0f, 1e-4f);
+	// Scale-free: the same eye resampled at 1 ROI px per image px.
+	EXPECT_NEAR(iris_area(observation(20, 8, 5, 1.0f, 1.0f), 20.0f), 25.0f / 400.0f, 1e-4f);
+	EyeObservation invalid = observation(40, 16, 10, 1.0f, 2.0f);
+	invalid.valid = false;
+	EXPECT_EQ(iris_area(invalid, 20.0f), -1.0f);
+	EXPECT_EQ(iris_area(observation(40, 16, 10, 1.0f, 2.0f), 0.0f), -1.0f);
+}
+
+// Feeds n open frames with an iris area, both eyes' baselines.
+void feed_iris(EyeOpennessFusion &f, int n, float iris)
+{
+	for (int i = 0; i < n; ++i)
+		f.update(0.9f, 0.30f, iris, 1.0f);
+}
+
+TEST(EyeAspect, OneIrisGoneAgainstTheOtherClosesAWinkTheLidsDoNotShow)
+{
+	// The winking eye: the forest unsure, the lids 0.78 of their open EAR,
+	// its iris area half of its open one while the other eye's is whole.
+	EyeOpennessFusion right = configured(), left = configured();
+	feed(right, 30, 0.9f, 0.30f);
+	feed_iris(right, 30, 0.06f);
+	feed_iris(left, 30, 0.05f);
+	EXPECT_NEAR(right.iris_ratio(0.03f), 0.5f, 1e-5f);
+	const float relative = iris_relative(right.iris_ratio(0.03f), left.iris_ratio(0.05f));
+	EXPECT_EQ(iris_relative(0.5f, 0.0f), -1.0f);
+	EXPECT_EQ(iris_relative(-1.0f, 1.0f), -1.0f);
+	EXPECT_EQ(iris_relative(0.0f, 1.0f), 0.0f);
+	const EyeOpenness without = right.preview(0.55f, 0.78f * 0.30f);
+	EXPECT_GT(without.open, 0.5f);
+	const EyeOpenness wink = right.update(0.55f, 0.78f * 0.30f, 0.03f, relative);
+	EXPECT_TRUE(wink.iris_fused);
+	EXPECT_NEAR(wink.iris_relative, 0.5f, 1e-5f);
+	EXPECT_NEAR(wink.iris_ratio, 0.5f, 1e-5f);
+	EXPECT_LT(wink.open, 0.2f);
+	// Looking down: both irises at 0.6 of their open area, relative 1: the
+	// iris adds nothing, the lids and the forest decide as before (also
+	// when both lids are shut and the landmarks miss it).
+	const EyeOpenness down = right.update(0.55f, 0.78f * 0.30f, 0.036f, 1.0f);
+	EXPECT_TRUE(down.iris_fused);
+	EXPECT_NEAR(down.open, without.open, 1e-6f);
+	EXPECT_LT(right.update(0.2f, 0.75f * 0.30f, 0.01f, 1.0f).open, 0.5f);
+	// A closed frame stays out of the iris baseline.
+	const int before = right.iris_baseline().count();
+	right.update(0.3f, 0.5f * 0.30f, 0.001f, 0.02f);
+	EXPECT_EQ(right.iris_baseline().count(), before);
+}
+
+TEST(EyeAspect, IrisTakesNoPartUntilItsBaselineIsReadyOrWhenDisabled)
+{
+	EyeOpennessFusion f = configured();
+	EXPECT_EQ(f.iris_ratio(0.05f), -1.0f);
+	feed_iris(f, 9, 0.05f);
+	EXPECT_EQ(f.iris_ratio(0.05f), -1.0f);
+	feed_iris(f, 1, 0.05f);
+	EXPECT_NEAR(f.iris_ratio(0.05f), 1.0f, 1e-5f);
+	EXPECT_EQ(f.iris_ratio(-1.0f), -1.0f);
+	// No relative figure (the other eye not observed): no iris term.
+	const EyeOpenness alone = f.update(0.52f, -1.0f, 0.01f, -1.0f);
+	EXPECT_FALSE(alone.iris_fused);
+	EXPECT_EQ(alone.open, 0.52f);
+
+	EyeAspectConfig config;
+	config.iris_enabled = false;
+	EyeOpennessFusion g = configured(config);
+	feed_iris(g, 30, 0.05f);
+	EXPECT_EQ(g.iris_baseline().count(), 0);
+	const EyeOpenness o = g.update(0.52f, -1.0f, 0.01f, 0.2f);
+	EXPECT_FALSE(o.iris_fused);
+	EXPECT_EQ(o.open, 0.52f);
+	// reset() forgets the iris baseline too.
+	f.reset();
+	EXPECT_EQ(f.iris_baseline().count(), 0);
+}
+
 TEST(EyeAspect, ConfigIsChecked)
 {
 	std::string error;
@@ -207,9 +310,13 @@ TEST(EyeAspect, ConfigIsChecked)
 	EXPECT_FALSE(check_eye_aspect_config(c, error));
 	EXPECT_NE(error.find("ear_closed_ratio"), std::string::npos) << error;
 	c = {};
-	c.baseline_frames = kEarBaselineCapacity + 1;
+	c.baseline_frames = kOpenBaselineCapacity + 1;
 	EXPECT_FALSE(check_eye_aspect_config(c, error));
 	EXPECT_NE(error.find("ear_baseline_frames"), std::string::npos) << error;
+	c = {};
+	c.iris_closed_ratio = 1.0f;
+	EXPECT_FALSE(check_eye_aspect_config(c, error));
+	EXPECT_NE(error.find("iris_closed_ratio"), std::string::npos) << error;
 	c = {};
 	c.baseline_min_frames = c.baseline_frames + 1;
 	EXPECT_FALSE(check_eye_aspect_config(c, error));
@@ -225,7 +332,7 @@ TEST(EyeAspect, NoAllocationPerFrame)
 {
 	EyeOpennessFusion f = configured();
 	EyeAspectConfig big;
-	big.baseline_frames = kEarBaselineCapacity;
+	big.baseline_frames = kOpenBaselineCapacity;
 	EyeOpennessFusion g = configured(big);
 	const auto open = eye(9.0f), shut = eye(1.5f);
 	float sink = 0.0f;
@@ -233,7 +340,7 @@ TEST(EyeAspect, NoAllocationPerFrame)
 	for (int i = 0; i < 1000; ++i) {
 		const auto &p = i % 40 < 10 ? shut : open;
 		sink += f.update(0.7f, eye_aspect_ratio(p)).open;
-		sink += g.update(0.7f, eye_aspect_ratio(p)).open;
+		sink += g.update(0.7f, eye_aspect_ratio(p), i % 40 < 10 ? 0.01f : 0.05f, 1.0f).open;
 		if (i == 500)
 			f.reset();
 	}

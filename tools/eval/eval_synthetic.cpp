@@ -411,19 +411,21 @@ int run(int argc, char **argv)
 			if (!o.manual()) {
 				stage->process(frame.view(), *mean_identity, result);
 			} else {
-				std::array<float, 2> open{};
+				// The closed decision as EyeStage::process() makes it: forest
+				// and lids first, then the iris areas of the eyes looked at.
+				std::array<float, 2> open{}, forest_open{}, ear{}, width{};
 				for (int eye = 0; eye < 2; ++eye) {
 					const algo::EyeSide side = eye ? algo::EyeSide::Left : algo::EyeSide::Right;
 					std::array<Point2f, algo::kEyeLandmarkCount> points;
 					for (int i = 0; i < algo::kEyeLandmarkCount; ++i)
 						points[i] = result.landmarks[(eye ? 42 : 36) + i];
-					open[eye] = fusion[eye]
-							    .update(models->close.open_probability(frame.view(), points, side),
-								    algo::eye_aspect_ratio(points))
-							    .open;
+					forest_open[eye] = models->close.open_probability(frame.view(), points, side);
+					ear[eye] = algo::eye_aspect_ratio(points);
+					width[eye] = std::hypot(points[3].x - points[0].x, points[3].y - points[0].y);
 					algo::EyeObservation &ob = (*oracle_obs)[eye];
 					ob.valid = ob.pupil_valid = false;
-					if (config.failure_handling && open[eye] < config.closed_threshold)
+					if (config.failure_handling &&
+					    fusion[eye].preview(forest_open[eye], ear[eye]).open < config.closed_threshold)
 						continue;
 					if (!observer->prepare(frame.view(), points, side, ob))
 						continue;
@@ -471,6 +473,16 @@ int run(int argc, char **argv)
 						ob.pupil = ob.pupil_mean_shift = true_centre[eye];
 					observer->find_edges(ob);
 				}
+				std::array<float, 2> area{}, ratio{};
+				for (int eye = 0; eye < 2; ++eye) {
+					area[eye] = algo::iris_area((*oracle_obs)[eye], width[eye]);
+					ratio[eye] = fusion[eye].iris_ratio(area[eye]);
+				}
+				for (int eye = 0; eye < 2; ++eye)
+					open[eye] = fusion[eye]
+							    .update(forest_open[eye], ear[eye], area[eye],
+								    algo::iris_relative(ratio[eye], ratio[1 - eye]))
+							    .open;
 				const std::int64_t t0 = now_ns();
 				stage->process_observations({ &(*oracle_obs)[0], &(*oracle_obs)[1] }, open,
 							    neutral, intrinsics, result);
