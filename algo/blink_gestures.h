@@ -30,7 +30,7 @@ struct BlinkGestureConfig {
 	bool eyes_open = false;            // eyes opened after a rest closed ...
 	int eyes_open_rest_ms = 3000;      // ... of at least this ...
 	int eyes_open_hold_ms = 500;       // ... and kept open this long
-	int flicker_frames = 1;            // open runs this short inside a closure are bridged
+	int flicker_frames = 2;            // open runs this short inside a closure are bridged
 	int refractory_ms = 700;           // after a gesture, none that starts within this
 	int press_ms = 100;                // how long the output (field, HID button) stays on
 };

@@ -52,7 +52,7 @@ TEST(BlinkConfig, EveryKeyIsRead)
 	ASSERT_TRUE(parse("[blink]\nenabled = true\nblink = false\nhold_ms = 500\nmax_ms = 1500\n"
 			  "wink = true\nwink_hold_ms = 300\nwink_max_ms = 900\ndouble_blink = true\n"
 			  "double_window_ms = 600\neyes_open = true\neyes_open_rest_ms = 1000\n"
-			  "eyes_open_hold_ms = 250\nflicker_frames = 2\nrefractory_ms = 800\n"
+			  "eyes_open_hold_ms = 250\nflicker_frames = 3\nrefractory_ms = 800\n"
 			  "press_ms = 150\n",
 			  c, error))
 		<< error;
@@ -69,7 +69,7 @@ TEST(BlinkConfig, EveryKeyIsRead)
 	// blink is off, so a rest shorter than max_ms is fine.
 	EXPECT_EQ(c.blink.eyes_open_rest_ms, 1000);
 	EXPECT_EQ(c.blink.eyes_open_hold_ms, 250);
-	EXPECT_EQ(c.blink.flicker_frames, 2);
+	EXPECT_EQ(c.blink.flicker_frames, 3);
 	EXPECT_EQ(c.blink.refractory_ms, 800);
 	EXPECT_EQ(c.blink.press_ms, 150);
 }

@@ -108,9 +108,11 @@ TEST_P(AtFps, DeliberateBlinkFiresOnceOnReopening)
 	const auto fired = run.run({ open(1000), shut(600), open(1500) });
 	ASSERT_EQ(fired.size(), 1u);
 	EXPECT_EQ(fired[0].gesture, Gesture::Blink);
-	// The reopening is confirmed by the second open frame (flicker_frames = 1).
+	// The reopening is confirmed flicker_frames frames after the first open
+	// one (the default: 2).
+	ASSERT_EQ(all_on().flicker_frames, 2);
 	const double first_open_ms = std::ceil(1600.0 * fps / 1000.0 - 1e-9) * 1000.0 / fps;
-	EXPECT_NEAR(double(fired[0].t_ns) * 1e-6, first_open_ms + 1000.0 / fps, 0.01);
+	EXPECT_NEAR(double(fired[0].t_ns) * 1e-6, first_open_ms + 2 * 1000.0 / fps, 0.01);
 	EXPECT_NEAR(fired[0].duration_ms, 600.0, 1000.0 / fps + 0.01);
 }
 
