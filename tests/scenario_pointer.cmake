@@ -17,15 +17,21 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   add_test(NAME pointer_scenario_wiring COMMAND pointer_scenario wiring ${pointer_scenario_dir})
   set_tests_properties(pointer_scenario_wiring PROPERTIES LABELS scenario
     FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  # Per source: the calibration (it completes, validation error and
+  # residual) and the pointing after it (test fixations, jitter, lag).
   foreach(source head gaze)
-    add_test(NAME pointer_scenario_${source} COMMAND pointer_scenario run ${pointer_scenario_dir} ${source})
-    set_tests_properties(pointer_scenario_${source} PROPERTIES LABELS scenario
-      FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+    foreach(checks calibration pointing)
+      add_test(NAME pointer_scenario_${source}_${checks}
+        COMMAND pointer_scenario run ${pointer_scenario_dir} ${source} ${checks})
+      set_tests_properties(pointer_scenario_${source}_${checks} PROPERTIES LABELS scenario
+        FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+    endforeach()
   endforeach()
   # The head source's fixation error is the head pose's per-pose error
   # (docs/POINTER.md: 0.73 deg of yaw RMS, about 85 px each degree), its
   # jitter what the fixation stabiliser leaves of the landmarks' wander; the
   # gaze's pitch does not follow the recording closely enough.
-  gazed_known_failing(pointer_scenario_head "test fixations 77 px mean / 119 px max, jitter 10.5 px, limit 60 / 100 / 8 px")
-  gazed_known_failing(pointer_scenario_gaze "validation 9.72 deg / 392 px, jitter 352 px, limit 2 deg / 75 px / 8 px")
+  gazed_known_failing(pointer_scenario_head_pointing "test fixations 77 px mean / 119 px max, jitter 10.5 px, limit 60 / 100 / 8 px")
+  gazed_known_failing(pointer_scenario_gaze_calibration "validation 9.72 deg / 392 px, limit 2 deg / 75 px")
+  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 658 px mean, jitter 352 px, limit 60 / 8 px")
 endif()

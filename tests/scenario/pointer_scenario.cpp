@@ -6,7 +6,12 @@
 //
 //   pointer_scenario make DIR            write DIR/pointer.gzrec (+ truth)
 //   pointer_scenario wiring DIR          calibration shown, saved, reloaded
-//   pointer_scenario run DIR head|gaze   run gazed on it and check the limits
+//   pointer_scenario run DIR head|gaze [calibration|pointing]
+//                                        run gazed on it and check the limits:
+//                                        the calibration's (it completed, its
+//                                        validation error), the pointing's
+//                                        (test fixation error, jitter, lag),
+//                                        or both (the default)
 //
 // Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
 // model). Every figure is printed.
@@ -121,14 +126,15 @@ int check(bool ok, const char *what, double value, double limit, const char *uni
 	return ok ? 0 : 1;
 }
 
-int run(const std::string &dir, const std::string &source)
+int run(const std::string &dir, const std::string &source, const std::string &checks)
 {
 	const std::string rec = dir + "/pointer.gzrec";
 	if (!std::filesystem::exists(rec)) {
 		std::printf("skipped: %s missing (the make step was skipped)\n", rec.c_str());
 		return 77;
 	}
-	const std::string out = dir + "/" + source;
+	// Its own folder per check set: ctest may run two at once.
+	const std::string out = dir + "/" + source + (checks == "all" ? "" : "-" + checks);
 	std::filesystem::create_directories(out);
 	std::filesystem::remove(out + "/calibration.txt");
 	// A head pointer is set up with the averaged landmarks (docs/POINTER.md:
@@ -246,20 +252,23 @@ int run(const std::string &dir, const std::string &source)
 	// lands well inside one (accuracy, validation), holds still to a few px
 	// on a fixation (jitter) and arrives within a few frames of the target
 	// (lag: the filter and the 30 fps pipeline, not the user's head ramp).
-	int failed = 0;
-	failed += check(uncalibrated == 0, "test samples without the calibration", uncalibrated, 0, "");
-	failed += check(fit.validation_deg <= 2.0, "calibration validation error (deg)",
-			fit.validation_deg, 2.0, "deg");
-	failed += check(fit.validation_px <= 75.0, "calibration validation error (px)",
-			fit.validation_px, 75.0, "px");
-	failed += check(err_sum / fixations <= 60.0, "test fixation error, mean", err_sum / fixations,
-			60.0, "px");
-	failed += check(err_max <= 100.0, "test fixation error, max", err_max, 100.0, "px");
-	failed += check(jitter <= 8.0, "pointer jitter during fixations (RMS)", jitter, 8.0, "px");
-	failed += check(lag_max <= 0.25, "lag after a target change, max (s)", lag_max, 0.25, "s");
+	// Every figure is printed; the exit code is the checks asked for.
+	const bool calibration = checks != "pointing", pointing = checks != "calibration";
+	int failed[2] = { 0, 0 };
+	failed[0] += check(uncalibrated == 0, "test samples without the calibration", uncalibrated, 0, "");
+	failed[0] += check(fit.validation_deg <= 2.0, "calibration validation error (deg)",
+			   fit.validation_deg, 2.0, "deg");
+	failed[0] += check(fit.validation_px <= 75.0, "calibration validation error (px)",
+			   fit.validation_px, 75.0, "px");
+	failed[1] += check(err_sum / fixations <= 60.0, "test fixation error, mean",
+			   err_sum / fixations, 60.0, "px");
+	failed[1] += check(err_max <= 100.0, "test fixation error, max", err_max, 100.0, "px");
+	failed[1] += check(jitter <= 8.0, "pointer jitter during fixations (RMS)", jitter, 8.0, "px");
+	failed[1] += check(lag_max <= 0.25, "lag after a target change, max (s)", lag_max, 0.25, "s");
 	std::printf("lag mean %.0f ms (to within %.0f px of the fixation's mean)\n",
 		    lag_sum / fixations * 1000.0, kNear);
-	return failed ? 1 : 0;
+	std::printf("checked: %s\n", checks.c_str());
+	return (calibration && failed[0]) || (pointing && failed[1]) ? 1 : 0;
 }
 
 // The daemon's wiring, whatever the eye pipeline's accuracy: with
@@ -356,8 +365,11 @@ int main(int argc, char **argv)
 		return make(argv[2]);
 	if (mode == "wiring" && argc == 3)
 		return wiring(argv[2]);
-	if (mode == "run" && argc == 4 && (std::string(argv[3]) == "head" || std::string(argv[3]) == "gaze"))
-		return run(argv[2], argv[3]);
-	std::fprintf(stderr, "usage: pointer_scenario make DIR | wiring DIR | run DIR head|gaze\n");
+	const std::string source = argc > 3 ? argv[3] : "", checks = argc > 4 ? argv[4] : "all";
+	if (mode == "run" && (argc == 4 || argc == 5) && (source == "head" || source == "gaze") &&
+	    (checks == "all" || checks == "calibration" || checks == "pointing"))
+		return run(argv[2], source, checks);
+	std::fprintf(stderr, "usage: pointer_scenario make DIR | wiring DIR | "
+			     "run DIR head|gaze [calibration|pointing]\n");
 	return 2;
 }
