@@ -3,10 +3,11 @@
 // iris classifier, mean shift, edges), the MAP gaze (algo/gaze_tracker.h) on
 // the eyeball (algo/eyeball.h), then failure handling (section 6.4):
 //   - an eye whose P(open) is below closed_threshold is closed: it keeps its
-//     previous state, flagged held (and is not observed: no time spent).
-//     P(open) is the eye-close forest's fused with the eyelid landmarks' eye
-//     aspect ratio against this person's open-eye baseline
-//     (algo/eye_aspect.h; config.aspect.enabled false: the forest's alone);
+//     previous state, flagged held. P(open) is the eye-close forest's fused
+//     with the eyelid landmarks' eye aspect ratio against this person's
+//     open-eye baseline and, for an eye that is observed, its iris area
+//     against the other eye's (algo/eye_aspect.h). An eye already closed on
+//     the forest and the lids is not observed (no time spent);
 //   - an eye whose observation gives no estimate keeps its previous state;
 //   - when both eyes were estimated and their joint state is an outlier of
 //     the two-eye k-means prior (algo/binocular_prior.h, >= 0.2 rad from
