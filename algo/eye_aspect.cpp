@@ -81,11 +81,6 @@ float ratio_open_probability(float ratio, float closed_ratio)
 	return logistic((ratio - closed_ratio) / kOpenRatioScale);
 }
 
-float fuse_open_probabilities(float forest_open, float ear_open)
-{
-	return logistic(logit(forest_open) + logit(ear_open));
-}
-
 void OpenEyeBaseline::configure(int capacity, int min_frames, float quantile)
 {
 	capacity_ = std::clamp(capacity, 1, kOpenBaselineCapacity);

@@ -71,10 +71,6 @@ float iris_relative(float ratio, float other_ratio);
 // P(open) of one measure alone for ratio = measure / baseline.
 float ratio_open_probability(float ratio, float closed_ratio);
 
-// The log-odds sum of two P(open), each clamped to [kFusionClamp,
-// 1 - kFusionClamp].
-float fuse_open_probabilities(float forest_open, float ear_open);
-
 // The running open-eye baseline of one measure of one eye: the last
 // `capacity` values added, their `quantile`, valid from `min_frames` on.
 class OpenEyeBaseline {
