@@ -58,9 +58,9 @@ float eye_aspect_ratio(const std::array<Point2f, kEyeLandmarkCount> &p)
 	return (distance(p[1], p[5]) + distance(p[2], p[4])) / (2.0f * width);
 }
 
-float iris_area(const EyeObservation &obs, float eye_width_px)
+float iris_area(const EyeObservation &obs, const std::array<Point2f, kEyeLandmarkCount> &p)
 {
-	const float width_roi = eye_width_px * obs.roi_scale;
+	const float width_roi = distance(p[0], p[3]) * obs.roi_scale;
 	if (!obs.valid || !(width_roi > 1e-3f))
 		return -1.0f;
 	const int n = obs.roi_width * obs.roi_height;
@@ -169,6 +169,19 @@ EyeOpenness EyeOpennessFusion::update(float forest_open, float ear, float iris,
 		if (config_.iris_enabled && iris >= 0.0f)
 			iris_baseline_.add(iris);
 	}
+	return out;
+}
+
+std::array<EyeOpenness, 2> EyeOpennessFusion::update_both(std::array<EyeOpennessFusion, 2> &fusion,
+							  const std::array<float, 2> &forest_open,
+							  const std::array<float, 2> &ear,
+							  const std::array<float, 2> &iris)
+{
+	const std::array<float, 2> ratio{ fusion[0].iris_ratio(iris[0]), fusion[1].iris_ratio(iris[1]) };
+	std::array<EyeOpenness, 2> out;
+	for (int eye = 0; eye < 2; ++eye)
+		out[eye] = fusion[eye].update(forest_open[eye], ear[eye], iris[eye],
+					      iris_relative(ratio[eye], ratio[1 - eye]));
 	return out;
 }
 

@@ -59,10 +59,11 @@ bool check_eye_aspect_config(const EyeAspectConfig &config, std::string &error);
 // coincide or a point is not finite.
 float eye_aspect_ratio(const std::array<Point2f, kEyeLandmarkCount> &eye_landmarks);
 
-// The iris area of an observation (algo/eye_observation.h): the iris
-// probability mass inside o_eye per squared eye width (eye_width_px: the
-// landmark corners' distance in image px); -1 when not valid.
-float iris_area(const EyeObservation &observation, float eye_width_px);
+// The iris area of an observation (algo/eye_observation.h) made from these
+// six eye landmarks: the iris probability mass inside o_eye per squared eye
+// width (the corners' distance); -1 when not valid.
+float iris_area(const EyeObservation &observation,
+		const std::array<Point2f, kEyeLandmarkCount> &eye_landmarks);
 
 // One eye's iris ratio over the other eye's (EyeOpennessFusion::iris_ratio()
 // of each); -1 unless both are known and the other's is above 0.
@@ -137,6 +138,14 @@ public:
 
 	const OpenEyeBaseline &baseline() const { return baseline_; }
 	const OpenEyeBaseline &iris_baseline() const { return iris_baseline_; }
+
+	// Both eyes' decision of one frame, indexed like `fusion`: the iris
+	// areas (-1: that eye not observed) against each other, then each eye's
+	// update().
+	static std::array<EyeOpenness, 2> update_both(std::array<EyeOpennessFusion, 2> &fusion,
+						      const std::array<float, 2> &forest_open,
+						      const std::array<float, 2> &ear,
+						      const std::array<float, 2> &iris_area);
 
 private:
 	EyeOpenness decide(float forest_open, float ear, float iris_area,

@@ -137,19 +137,16 @@ void EyeStage::process(const GrayImageView &image, const HeadPoseEstimator &head
 		if (!look)
 			continue;
 		observer_.observe(image, points, kSides[eye], obs_[eye]);
-		area[eye] = iris_area(obs_[eye], std::hypot(points[3].x - points[0].x,
-							    points[3].y - points[0].y));
+		area[eye] = iris_area(obs_[eye], points);
 	}
-	const std::array<float, 2> ratio{ fusion_[0].iris_ratio(area[0]),
-					  fusion_[1].iris_ratio(area[1]) };
-	for (int eye = 0; eye < 2; ++eye) {
-		openness_[eye] = EyeOpenness{};
-		openness_[eye].open = openness_[eye].forest_open = 1.0f;
-		if (!close_)
-			continue;
-		openness_[eye] = fusion_[eye].update(forest_open[eye], ear[eye], area[eye],
-						     iris_relative(ratio[eye], ratio[1 - eye]));
-		open[eye] = openness_[eye].open;
+	if (close_) {
+		openness_ = EyeOpennessFusion::update_both(fusion_, forest_open, ear, area);
+		open = { openness_[0].open, openness_[1].open };
+	} else {
+		for (EyeOpenness &o : openness_) {
+			o = EyeOpenness{};
+			o.open = o.forest_open = 1.0f;
+		}
 	}
 	process_observations({ &obs_[0], &obs_[1] }, open, neutral, camera, out);
 	for (int eye = 0; eye < 2; ++eye) {

@@ -224,14 +224,15 @@ TEST(EyeAspect, IrisAreaIsTheMassBetweenTheLidsPerSquaredEyeWidth)
 {
 	// 10 x 10 ROI px of iris at P 1; the eye 20 image px wide at 2 ROI px per
 	// image px is 40 ROI px wide: 100 / 1600.
-	EXPECT_NEAR(iris_area(observation(40, 16, 10, 1.0f, 2.0f), 20.0f), 100.0f / 1600.0f, 1e-4f);
-	EXPECT_NEAR(iris_area(observation(40, 16, 10, 0.5f, 2.0f), 20.0f), 50.0f / 1600.0f, 1e-4f);
+	const auto wide20 = eye(6.0f, 20.0f);
+	EXPECT_NEAR(iris_area(observation(40, 16, 10, 1.0f, 2.0f), wide20), 100.0f / 1600.0f, 1e-4f);
+	EXPECT_NEAR(iris_area(observation(40, 16, 10, 0.5f, 2.0f), wide20), 50.0f / 1600.0f, 1e-4f);
 	// Scale-free: the same eye resampled at 1 ROI px per image px.
-	EXPECT_NEAR(iris_area(observation(20, 8, 5, 1.0f, 1.0f), 20.0f), 25.0f / 400.0f, 1e-4f);
+	EXPECT_NEAR(iris_area(observation(20, 8, 5, 1.0f, 1.0f), wide20), 25.0f / 400.0f, 1e-4f);
 	EyeObservation invalid = observation(40, 16, 10, 1.0f, 2.0f);
 	invalid.valid = false;
-	EXPECT_EQ(iris_area(invalid, 20.0f), -1.0f);
-	EXPECT_EQ(iris_area(observation(40, 16, 10, 1.0f, 2.0f), 0.0f), -1.0f);
+	EXPECT_EQ(iris_area(invalid, wide20), -1.0f);
+	EXPECT_EQ(iris_area(observation(40, 16, 10, 1.0f, 2.0f), eye(6.0f, 0.0f)), -1.0f);
 }
 
 // Feeds n open frames with an iris area, both eyes' baselines.

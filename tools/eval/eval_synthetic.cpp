@@ -413,7 +413,7 @@ int run(int argc, char **argv)
 			} else {
 				// The closed decision as EyeStage::process() makes it: forest
 				// and lids first, then the iris areas of the eyes looked at.
-				std::array<float, 2> open{}, forest_open{}, ear{}, width{};
+				std::array<float, 2> open{}, forest_open{}, ear{}, area{ -1.0f, -1.0f };
 				for (int eye = 0; eye < 2; ++eye) {
 					const algo::EyeSide side = eye ? algo::EyeSide::Left : algo::EyeSide::Right;
 					std::array<Point2f, algo::kEyeLandmarkCount> points;
@@ -421,7 +421,6 @@ int run(int argc, char **argv)
 						points[i] = result.landmarks[(eye ? 42 : 36) + i];
 					forest_open[eye] = models->close.open_probability(frame.view(), points, side);
 					ear[eye] = algo::eye_aspect_ratio(points);
-					width[eye] = std::hypot(points[3].x - points[0].x, points[3].y - points[0].y);
 					algo::EyeObservation &ob = (*oracle_obs)[eye];
 					ob.valid = ob.pupil_valid = false;
 					if (config.failure_handling &&
@@ -472,17 +471,11 @@ int run(int argc, char **argv)
 					if (o.oracle_pupil && ob.pupil_valid)
 						ob.pupil = ob.pupil_mean_shift = true_centre[eye];
 					observer->find_edges(ob);
+					area[eye] = algo::iris_area(ob, points);
 				}
-				std::array<float, 2> area{}, ratio{};
-				for (int eye = 0; eye < 2; ++eye) {
-					area[eye] = algo::iris_area((*oracle_obs)[eye], width[eye]);
-					ratio[eye] = fusion[eye].iris_ratio(area[eye]);
-				}
-				for (int eye = 0; eye < 2; ++eye)
-					open[eye] = fusion[eye]
-							    .update(forest_open[eye], ear[eye], area[eye],
-								    algo::iris_relative(ratio[eye], ratio[1 - eye]))
-							    .open;
+				const auto openness =
+					algo::EyeOpennessFusion::update_both(fusion, forest_open, ear, area);
+				open = { openness[0].open, openness[1].open };
 				const std::int64_t t0 = now_ns();
 				stage->process_observations({ &(*oracle_obs)[0], &(*oracle_obs)[1] }, open,
 							    neutral, intrinsics, result);
