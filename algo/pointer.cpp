@@ -103,32 +103,69 @@ std::array<double, 3> angles_direction(const Angles &a)
 		 -std::cos(a.pitch) * std::cos(a.yaw) };
 }
 
-Angles apply_fit(const PointerFit &fit, const Angles &m)
+const char *calibration_model_name(CalibrationModel model)
 {
-	return { fit.yaw[0] + fit.yaw[1] * m.yaw + fit.yaw[2] * m.pitch,
-		 fit.pitch[0] + fit.pitch[1] * m.yaw + fit.pitch[2] * m.pitch };
+	return model == CalibrationModel::Bilinear ? "bilinear" : "affine";
 }
 
-bool fit_affine(const Angles *measured, const Angles *target, int n, PointerFit &fit,
-		std::string &error)
+bool parse_calibration_model(std::string_view text, CalibrationModel &model)
 {
-	if (n < 3) {
-		error = "an affine fit needs at least 3 fixations, got " + std::to_string(n);
+	if (text == "affine")
+		model = CalibrationModel::Affine;
+	else if (text == "bilinear")
+		model = CalibrationModel::Bilinear;
+	else
+		return false;
+	return true;
+}
+
+Angles apply_fit(const PointerFit &fit, const Angles &m)
+{
+	const double cross = m.yaw * m.pitch;
+	return { fit.yaw[0] + fit.yaw[1] * m.yaw + fit.yaw[2] * m.pitch + fit.yaw[3] * cross,
+		 fit.pitch[0] + fit.pitch[1] * m.yaw + fit.pitch[2] * m.pitch + fit.pitch[3] * cross };
+}
+
+namespace {
+
+// d(corrected) / d(measured) of the map at m.
+double fit_jacobian_determinant(const PointerFit &fit, const Angles &m)
+{
+	const double yy = fit.yaw[1] + fit.yaw[3] * m.pitch, yp = fit.yaw[2] + fit.yaw[3] * m.yaw;
+	const double py = fit.pitch[1] + fit.pitch[3] * m.pitch,
+		     pp = fit.pitch[2] + fit.pitch[3] * m.yaw;
+	return yy * pp - yp * py;
+}
+
+} // namespace
+
+bool fit_pointer_map(const Angles *measured, const Angles *target, int n, CalibrationModel model,
+		     PointerFit &fit, std::string &error)
+{
+	const bool bilinear = model == CalibrationModel::Bilinear;
+	const int min_n = bilinear ? 5 : 3;
+	if (n < min_n) {
+		error = std::string("an ") + (bilinear ? "bilinear" : "affine") + " fit needs at least " +
+			std::to_string(min_n) + " fixations, got " + std::to_string(n);
 		return false;
 	}
-	// Normal equations over (1, yaw, pitch): fixed size, nothing allocated.
-	Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-	Eigen::Matrix<double, 3, 2> atb = Eigen::Matrix<double, 3, 2>::Zero();
+	// Normal equations over (1, yaw, pitch, yaw pitch): fixed size, nothing
+	// allocated. The cross term is taken about the fixations' mean, so its
+	// column is not nearly the constant's for fixations off the centre.
 	Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+	for (int i = 0; i < n; ++i)
+		mean += Eigen::Vector2d(measured[i].yaw, measured[i].pitch) / n;
+	Eigen::Matrix4d ata = Eigen::Matrix4d::Zero();
+	Eigen::Matrix<double, 4, 2> atb = Eigen::Matrix<double, 4, 2>::Zero();
 	for (int i = 0; i < n; ++i) {
-		const Eigen::Vector3d row(1.0, measured[i].yaw, measured[i].pitch);
+		const double y = measured[i].yaw, p = measured[i].pitch;
+		const Eigen::Vector4d row(1.0, y, p, bilinear ? (y - mean(0)) * (p - mean(1)) : 0.0);
 		ata += row * row.transpose();
 		atb += row * Eigen::RowVector2d(target[i].yaw, target[i].pitch);
-		mean += row.tail<2>() / n;
 	}
 	// Spread of the measured angles: a pointer that did not move between
 	// the targets (or only along a line) has nothing to fit.
-	Eigen::Matrix2d cov = ata.bottomRightCorner<2, 2>() / n - mean * mean.transpose();
+	Eigen::Matrix2d cov = ata.block<2, 2>(1, 1) / n - mean * mean.transpose();
 	const double spread = std::sqrt(std::max(0.0,
 		Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(cov).eigenvalues()(0)));
 	if (spread < 0.2 * kDeg) {
@@ -140,39 +177,70 @@ bool fit_affine(const Angles *measured, const Angles *target, int n, PointerFit 
 		error = text;
 		return false;
 	}
-	const Eigen::Matrix<double, 3, 2> x = ata.ldlt().solve(atb);
-	fit.valid = true;
-	for (int i = 0; i < 3; ++i) {
-		fit.yaw[i] = x(i, 0);
-		fit.pitch[i] = x(i, 1);
+	// The cross term needs fixations off both axes (the corners); its
+	// column's spread, in rad^2, against the square of the 2D spread.
+	if (bilinear && !(ata(3, 3) / n > 0.05 * spread * spread * spread * spread)) {
+		error = "the measured directions of the " + std::to_string(n) +
+			" fixations leave the bilinear term undetermined (no fixations towards the "
+			"corners): use calibration_model = \"affine\"";
+		return false;
 	}
-	fit.targets = n;
+	Eigen::Matrix<double, 4, 2> x = Eigen::Matrix<double, 4, 2>::Zero();
+	if (bilinear)
+		x = ata.ldlt().solve(atb);
+	else
+		x.topRows<3>() = ata.topLeftCorner<3, 3>().ldlt().solve(atb.topRows<3>());
+	// Back from the centred cross term: c3 (y - my)(p - mp) expands into the
+	// constant and linear coefficients.
+	PointerFit result = fit;
+	result.model = model;
+	for (int j = 0; j < 2; ++j) {
+		std::array<double, 4> &c = j == 0 ? result.yaw : result.pitch;
+		const double c3 = x(3, j);
+		c = { x(0, j) + c3 * mean(0) * mean(1), x(1, j) - c3 * mean(1), x(2, j) - c3 * mean(0),
+		      c3 };
+	}
+	for (int i = 0; i < n; ++i)
+		if (!(std::fabs(fit_jacobian_determinant(result, measured[i])) > 1e-3)) {
+			error = "the fitted map folds at fixation " + std::to_string(i) +
+				" (the measured directions cross each other)";
+			return false;
+		}
+	result.valid = true;
+	result.targets = n;
 	double sum = 0.0;
 	for (int i = 0; i < n; ++i) {
-		const Angles c = apply_fit(fit, measured[i]);
+		const Angles c = apply_fit(result, measured[i]);
 		const double e = angle_deg(angles_direction(c), angles_direction(target[i]));
 		sum += e * e;
 	}
-	fit.fit_rms_deg = std::sqrt(sum / n);
+	result.fit_rms_deg = std::sqrt(sum / n);
+	fit = result;
 	return true;
 }
 
 std::string format_pointer_fit(const PointerFit &fit)
 {
-	char text[512];
+	// A bilinear fit writes its cross-term coefficient as a fourth number.
+	char cross_yaw[32] = "", cross_pitch[32] = "";
+	if (fit.model == CalibrationModel::Bilinear) {
+		std::snprintf(cross_yaw, sizeof(cross_yaw), " %.9g", fit.yaw[3]);
+		std::snprintf(cross_pitch, sizeof(cross_pitch), " %.9g", fit.pitch[3]);
+	}
+	char text[600];
 	std::snprintf(text, sizeof(text),
 		      "# gazed pointer calibration (docs/POINTER.md); angles in radians\n"
 		      "gazed-pointer-calibration 1\n"
 		      "source %s\n"
-		      "yaw %.9g %.9g %.9g\n"
-		      "pitch %.9g %.9g %.9g\n"
+		      "yaw %.9g %.9g %.9g%s\n"
+		      "pitch %.9g %.9g %.9g%s\n"
 		      "targets %d\n"
 		      "fit_rms_deg %.4f\n"
 		      "validation_deg %.4f\n"
 		      "validation_px %.2f\n"
 		      "end\n",
-		      pointer_source_name(fit.source), fit.yaw[0], fit.yaw[1], fit.yaw[2], fit.pitch[0],
-		      fit.pitch[1], fit.pitch[2], fit.targets, fit.fit_rms_deg, fit.validation_deg,
+		      pointer_source_name(fit.source), fit.yaw[0], fit.yaw[1], fit.yaw[2],
+		      cross_yaw, fit.pitch[0], fit.pitch[1], fit.pitch[2], cross_pitch, fit.targets, fit.fit_rms_deg, fit.validation_deg,
 		      fit.validation_px);
 	return text;
 }
@@ -184,6 +252,7 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 			       "validation_px" };
 	bool seen[7] = {};
 	bool header = false, end = false;
+	int coefficients = 0;   // per angle: 3 or 4, the same for both
 	int line_no = 0;
 	std::size_t pos = 0;
 	auto fail = [&](const std::string &why) {
@@ -230,7 +299,7 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 		if (seen[k])
 			return fail(std::string(keys[k]) + " given twice");
 		seen[k] = true;
-		double v[3];
+		double v[4];
 		switch (k) {
 		case 0:
 			if (!parse_pointer_source(value, parsed.source))
@@ -238,14 +307,24 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 			break;
 		case 1:
 		case 2:
-			if (!parse_numbers(value, v, 3))
-				return fail(std::string(key) + " needs three numbers");
-			for (int i = 0; i < 3; ++i)
+		{
+			// Three numbers: affine; four: bilinear (the cross term last).
+			const int count = parse_numbers(value, v, 4) ? 4 : parse_numbers(value, v, 3) ? 3 : 0;
+			if (count == 0)
+				return fail(std::string(key) + " needs three numbers (affine) or four "
+					    "(bilinear)");
+			if (coefficients != 0 && count != coefficients)
+				return fail("yaw and pitch need the same number of coefficients");
+			coefficients = count;
+			for (int i = 0; i < count; ++i)
 				if (std::fabs(v[i]) > 100.0)
 					return fail(std::string(key) + " coefficient out of range: " +
 						    std::to_string(v[i]));
-			std::copy(v, v + 3, (k == 1 ? parsed.yaw : parsed.pitch).begin());
+			std::array<double, 4> &c = k == 1 ? parsed.yaw : parsed.pitch;
+			c = { v[0], v[1], v[2], count == 4 ? v[3] : 0.0 };
+			parsed.model = count == 4 ? CalibrationModel::Bilinear : CalibrationModel::Affine;
 			break;
+		}
 		case 3:
 			if (!parse_numbers(value, v, 1) || v[0] != std::floor(v[0]) || v[0] < 3 ||
 			    v[0] > kMaxCalibrationTargets)
@@ -451,7 +530,8 @@ bool Calibrator::finish()
 	}
 	std::string error;
 	PointerFit fit;
-	if (!fit_affine(measured.data(), target.data(), config_.targets, fit, error)) {
+	if (!fit_pointer_map(measured.data(), target.data(), config_.targets, config_.model, fit,
+			     error)) {
 		fail(error.c_str());
 		return true;
 	}

@@ -33,15 +33,26 @@ struct Angles {
 Angles direction_angles(const std::array<double, 3> &unit);
 std::array<double, 3> angles_direction(const Angles &angles);
 
-// The affine correction: corrected = A * (yaw, pitch, 1) in the fit frame,
-// which is the head frame for the gaze source (so head rotation after the
-// calibration is carried by the 3D model) and the camera frame for the head
-// source (the head's own axis does not move in its own frame).
+// The calibration's map of measured to true direction angles. Affine
+// (paper section 7.4), or bilinear: with a yaw * pitch term, the classic
+// interpolation model of gaze mapping, which also takes a head pose that
+// turns the less the more the head is tilted (docs/POINTER.md).
+enum class CalibrationModel : std::uint8_t { Affine, Bilinear };
+const char *calibration_model_name(CalibrationModel model);
+bool parse_calibration_model(std::string_view text, CalibrationModel &model);
+
+// The correction: corrected = A * (1, yaw, pitch, yaw * pitch) in the fit
+// frame, which is the head frame for the gaze source (so head rotation after
+// the calibration is carried by the 3D model) and the camera frame for the
+// head source (the head's own axis does not move in its own frame). An
+// affine fit has the last coefficients 0.
 struct PointerFit {
 	bool valid = false;
 	PointerSource source = PointerSource::Gaze;
-	std::array<double, 3> yaw{ 0.0, 1.0, 0.0 };     // c0 + c1 yaw + c2 pitch (rad)
-	std::array<double, 3> pitch{ 0.0, 0.0, 1.0 };
+	CalibrationModel model = CalibrationModel::Affine;
+	// c0 + c1 yaw + c2 pitch + c3 yaw pitch (rad)
+	std::array<double, 4> yaw{ 0.0, 1.0, 0.0, 0.0 };
+	std::array<double, 4> pitch{ 0.0, 0.0, 1.0, 0.0 };
 	int targets = 0;                  // fixations it was fitted on
 	double fit_rms_deg = 0.0;         // on those fixations
 	double validation_deg = -1.0;     // mean on the validation fixations, -1: none
@@ -50,10 +61,13 @@ struct PointerFit {
 
 Angles apply_fit(const PointerFit &fit, const Angles &measured);
 
-// Least squares of target = A * (measured, 1) over n pairs. False with error
-// when n < 3 or the measured angles are collinear (no 2D spread).
-bool fit_affine(const Angles *measured, const Angles *target, int n, PointerFit &fit,
-		std::string &error);
+// Least squares of target = A * (1, measured, [yaw pitch]) over n pairs.
+// False with error when n is below 3 (affine) or 5 (bilinear, so that one
+// degree of freedom is left to judge the fit by), when the measured angles
+// are collinear (no 2D spread), or when a bilinear map folds over the
+// measured fixations.
+bool fit_pointer_map(const Angles *measured, const Angles *target, int n, CalibrationModel model,
+		     PointerFit &fit, std::string &error);
 
 // Calibration file text (docs/POINTER.md). parse: false with error
 // "line N: what" (the caller prefixes the file name).
@@ -76,6 +90,7 @@ inline constexpr int kMaxValidationTargets = 4;
 
 struct CalibrationConfig {
 	int targets = 5;                   // 5..9: centre, corners, edge middles
+	CalibrationModel model = CalibrationModel::Affine;
 	int validation_targets = 4;        // 0..4, checked after the fit
 	double margin = 0.1;               // target inset, fraction of the screen
 	double settle_s = 0.6;             // after the cursor jumps: the saccade

@@ -56,6 +56,10 @@ bool Tracker::configure(const TrackerConfig &config, const ShapePredictorModel &
 		error = "tracker: landmark_init_spread must be in 0..0.2";
 		return false;
 	}
+	if (config.box_hold_px < 0 || config.box_hold_px > 20) {
+		error = "tracker: box_hold_px must be in 0..20";
+		return false;
+	}
 	if (!predictor_.configure(model, error))
 		return false;
 	if (!head_pose_.configure(config.head_pose, image_width, image_height, error))
@@ -74,6 +78,7 @@ void Tracker::update_thresholds(const TrackerConfig &config)
 {
 	config_.min_fit_quality = config.min_fit_quality;
 	config_.min_face_px = config.min_face_px;
+	config_.box_hold_px = config.box_hold_px;
 }
 
 void Tracker::reset()
@@ -167,7 +172,19 @@ RectI Tracker::box_of(const FollowedBox &f)
 		      std::lround(f.cx + half_w), std::lround(f.cy + half_h) };
 }
 
-RectI Tracker::tracking_box() const { return box_of(followed_); }
+RectI Tracker::tracking_box()
+{
+	const RectI box = box_of(followed_);
+	const long hold = config_.box_hold_px;
+	if (box_held_ && hold > 0 && std::labs(box.left - held_box_.left) <= hold &&
+	    std::labs(box.right - held_box_.right) <= hold &&
+	    std::labs(box.top - held_box_.top) <= hold &&
+	    std::labs(box.bottom - held_box_.bottom) <= hold)
+		return held_box_;
+	held_box_ = box;
+	box_held_ = true;
+	return box;
+}
 
 void Tracker::anchor_followed_box(const RectI &box, double shift_x, double shift_y, double scale)
 {
@@ -196,6 +213,7 @@ void Tracker::follow_shape(const RectI *detected, std::uint64_t frame)
 
 	if (detected) {
 		anchor_followed_box(*detected, 0.0, 0.0, 1.0);
+		box_held_ = false;
 	} else if (followed_.shape_spread > 0.0 && spread > 0.0) {
 		const double scale = spread / followed_.shape_spread;
 		followed_.cx += cx - followed_.shape_cx;

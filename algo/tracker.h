@@ -30,6 +30,11 @@ struct TrackerConfig {
 	// predictions a frame.
 	int landmark_inits = 1;
 	double landmark_init_spread = 0.025;
+	// The landmarks start from the same integer box while the followed box
+	// stays within this many pixels of it on every edge: the followed box
+	// moves with the landmarks' noise, and each rounding flip of an edge
+	// changes the landmarks (docs/POINTER.md). 0: the followed box as is.
+	int box_hold_px = 0;
 	HeadPoseConfig head_pose;
 };
 
@@ -84,7 +89,7 @@ private:
 	static constexpr int kMaxFaces = 16;
 
 	bool acquire(const GrayImageView &image, RectI &box);
-	RectI tracking_box() const;
+	RectI tracking_box();
 	float fit_quality(const GrayImageView &image, const RectI &box, const HeadPose &head) const;
 	void predict_landmarks(const GrayImageView &image, const RectI &box);
 	// Grey levels (standard deviation under the 68 points) below which the
@@ -114,6 +119,8 @@ private:
 		// The landmarks the box was last moved with.
 		double shape_cx = 0.0, shape_cy = 0.0, shape_spread = 0.0;
 	} followed_;
+	RectI held_box_{};
+	bool box_held_ = false;
 	static RectI box_of(const FollowedBox &followed);
 	void follow_shape(const RectI *detected, std::uint64_t frame);
 	// Puts the followed box on a detector's box, shifted and scaled.

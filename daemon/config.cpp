@@ -181,6 +181,7 @@ const std::vector<Key> &keys()
 		{ "tracker", "min_face_px", integer(8, 4096, [](Config &c, std::int64_t v) { c.tracker.min_face_px = int(v); }) },
 		{ "tracker", "landmark_inits", integer(1, 9, [](Config &c, std::int64_t v) { c.tracker.landmark_inits = int(v); }) },
 		{ "tracker", "landmark_init_spread", number(0.0, 0.2, [](Config &c, double v) { c.tracker.landmark_init_spread = v; }) },
+		{ "tracker", "box_hold_px", integer(0, 20, [](Config &c, std::int64_t v) { c.tracker.box_hold_px = int(v); }) },
 
 		{ "head_pose", "focal_px", number(0.0, 100000.0, [](Config &c, double v) { c.tracker.head_pose.focal_px = v; }) },
 		{ "head_pose", "principal_x", number(-1.0, 100000.0, [](Config &c, double v) { c.principal_x = v; }) },
@@ -423,6 +424,13 @@ const std::vector<Key> &keys()
 		{ "pointer", "calibrate_on_start", boolean([](Config &c, bool v) { c.pointer.calibrate_on_start = v; }) },
 		{ "pointer", "calibrate_field", field_name([](Config &c, const std::string &v) { c.pointer.calibrate_field = v; }) },
 		{ "pointer", "calibrate_on_button", boolean([](Config &c, bool v) { c.pointer.calibrate_on_button = v; }) },
+		{ "pointer", "calibration_model", string([](Config &c, const std::string &v, std::string &why) {
+			  if (!algo::parse_calibration_model(v, c.pointer.calibration.model)) {
+				  why = "must be \"affine\" or \"bilinear\", not \"" + v + "\"";
+				  return false;
+			  }
+			  return true;
+		  }) },
 		{ "pointer", "targets", integer(5, algo::kMaxCalibrationTargets, [](Config &c, std::int64_t v) { c.pointer.calibration.targets = int(v); }) },
 		{ "pointer", "validation_targets", integer(0, algo::kMaxValidationTargets, [](Config &c, std::int64_t v) { c.pointer.calibration.validation_targets = int(v); }) },
 		{ "pointer", "target_margin", number(0.0, 0.4, [](Config &c, double v) { c.pointer.calibration.margin = v; }) },

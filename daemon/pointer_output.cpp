@@ -90,9 +90,10 @@ bool PointerOutput::configure(const PointerSettings &settings, const algo::Scree
 		return true;
 	}
 	pointer_.set_fit(fit);
-	GAZED_LOG_INFO("pointer: calibration %s loaded (%d targets, fit %.2f deg, validation "
+	GAZED_LOG_INFO("pointer: calibration %s loaded (%s, %d targets, fit %.2f deg, validation "
 		       "%.2f deg / %.1f px)",
-		       settings.calibration_file.c_str(), fit.targets, fit.fit_rms_deg,
+		       settings.calibration_file.c_str(), algo::calibration_model_name(fit.model),
+		       fit.targets, fit.fit_rms_deg,
 		       fit.validation_deg, fit.validation_px);
 	return true;
 }
@@ -166,9 +167,9 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 		++calibrations_;
 		if (s.state == algo::CalibrationState::Done) {
 			pointer_.set_fit(calibrator_.fit());
-			GAZED_LOG_INFO("pointer: calibration done: fit %.2f deg RMS, validation %.2f deg "
-				       "/ %.1f px, %s (%d retries, %d samples rejected)",
-				       s.fit_rms_deg, s.validation_deg, s.validation_px,
+			GAZED_LOG_INFO("pointer: calibration done: %s fit %.2f deg RMS, validation "
+				       "%.2f deg / %.1f px, %s (%d retries, %d samples rejected)",
+				       algo::calibration_model_name(calibrator_.fit().model), s.fit_rms_deg, s.validation_deg, s.validation_px,
 				       s.good ? "good" : "poor", s.retries, s.rejected_samples);
 			std::string error;
 			if (!settings_.calibration_file.empty() &&

@@ -4,7 +4,10 @@
 // the calibration residual it reports, the pointer's accuracy on the test
 // fixations, its jitter during fixations and its lag after target changes.
 //
-//   pointer_scenario make DIR            write DIR/pointer.gzrec (+ truth)
+//   pointer_scenario make DIR [SEED]     write DIR/pointer.gzrec (+ truth); the
+//                                        sensor noise's seed, 5 by default (the
+//                                        ctest recording), others for
+//                                        tools/eval-pointer-seeds.sh
 //   pointer_scenario wiring DIR          calibration shown, saved, reloaded
 //   pointer_scenario run DIR head|gaze [calibration|pointing]
 //                                        run gazed on it and check the limits:
@@ -14,7 +17,9 @@
 //                                        or both (the default)
 //
 // Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
-// model). Every figure is printed.
+// model). Every figure is printed. For experiments, GAZED_SCENARIO_TRACKER_KEYS
+// and GAZED_SCENARIO_POINTER_KEYS add lines to the run's [tracker] and
+// [pointer]; a head-run setting they name is left to them.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -51,6 +56,10 @@ constexpr int kHeadLandmarkInits = 9;
 // [pointer] fixation_radius_px of the head run, as README's head pointer
 // example: about three times the unstabilised pointer's jitter.
 constexpr int kHeadFixationRadius = 150;
+// [tracker] box_hold_px and [pointer] calibration_model of the head run, as
+// README's example (chosen on seeds 1-3 of this script, docs/POINTER.md).
+constexpr int kHeadBoxHold = 3;
+constexpr const char *kHeadCalibrationModel = "bilinear";
 
 const std::vector<std::array<double, 2>> kTests = {
 	{ 0.25, 0.5 }, { 0.75, 0.5 }, { 0.5, 0.2 }, { 0.5, 0.8 }, { 0.2, 0.25 }, { 0.8, 0.75 },
@@ -80,7 +89,7 @@ std::string move_to(const std::array<double, 2> &f, double hold)
 	return text;
 }
 
-int make(const std::string &dir)
+int make(const std::string &dir, int seed)
 {
 	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
 	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool)) {
@@ -88,7 +97,7 @@ int make(const std::string &dir)
 		return 77;
 	}
 	std::filesystem::create_directories(dir);
-	std::string script = "fps 30\nsize 640 480\nseed 5\n";
+	std::string script = "fps 30\nsize 640 480\nseed " + std::to_string(seed) + "\n";
 	const algo::CalibrationConfig c = calibration();
 	for (int i = 0; i < kTargets; ++i)
 		script += move_to(algo::calibration_target(c, i), kSettle + kCollect);
@@ -137,22 +146,36 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 	const std::string out = dir + "/" + source + (checks == "all" ? "" : "-" + checks);
 	std::filesystem::create_directories(out);
 	std::filesystem::remove(out + "/calibration.txt");
-	// A head pointer is set up with the averaged landmarks (docs/POINTER.md:
-	// the landmarks' jitter is the pointer's) and the fixation stabiliser.
-	const std::string tracker =
-		source == "head" ? "[tracker]\nlandmark_inits = " + std::to_string(kHeadLandmarkInits) + "\n"
-				 : "";
-	const std::string stabiliser =
-		source == "head" ? "fixation_radius_px = " + std::to_string(kHeadFixationRadius) +
-					   "\n"
-				 : "";
-	std::ofstream(out + "/gazed.toml")
-		<< tracker
-		<< "[pointer]\nenabled = true\nsource = \"" << source
-		<< "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
-		<< "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
-		<< kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
-		<< int(kCollect * 1000) << "\nmin_samples = " << kMinSamples << "\n" << stabiliser;
+	// A head pointer is set up with the averaged landmarks held on one box
+	// (docs/POINTER.md: the landmarks' jitter is the pointer's), the fixation
+	// stabiliser and the bilinear calibration.
+	const bool head = source == "head";
+	const char *tracker_keys = std::getenv("GAZED_SCENARIO_TRACKER_KEYS");
+	const char *pointer_keys = std::getenv("GAZED_SCENARIO_POINTER_KEYS");
+	std::ofstream config(out + "/gazed.toml");
+	// A head setting that the experiment's keys give is theirs.
+	auto unless_given = [](const char *keys, const std::string &line) {
+		const std::string key = line.substr(0, line.find(' '));
+		return keys && std::string(keys).find(key) != std::string::npos ? std::string()
+										  : line + "\n";
+	};
+	config << "[tracker]\n";
+	if (head)
+		config << unless_given(tracker_keys,
+				       "landmark_inits = " + std::to_string(kHeadLandmarkInits))
+		       << unless_given(tracker_keys, "box_hold_px = " + std::to_string(kHeadBoxHold));
+	config << (tracker_keys ? tracker_keys : "") << "\n[pointer]\nenabled = true\nsource = \""
+	       << source << "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
+	       << "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
+	       << kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
+	       << int(kCollect * 1000) << "\nmin_samples = " << kMinSamples << "\n";
+	if (head)
+		config << unless_given(pointer_keys, "fixation_radius_px = " +
+							     std::to_string(kHeadFixationRadius))
+		       << unless_given(pointer_keys, std::string("calibration_model = \"") +
+							     kHeadCalibrationModel + "\"");
+	config << (pointer_keys ? pointer_keys : "") << "\n";
+	config.close();
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
 				"/gazed.toml --camera replay:" + rec + " --results " + out +
 				"/results.jsonl";
@@ -361,8 +384,8 @@ int wiring(const std::string &dir)
 int main(int argc, char **argv)
 {
 	const std::string mode = argc > 1 ? argv[1] : "";
-	if (mode == "make" && argc == 3)
-		return make(argv[2]);
+	if (mode == "make" && (argc == 3 || argc == 4))
+		return make(argv[2], argc == 4 ? std::atoi(argv[3]) : 5);
 	if (mode == "wiring" && argc == 3)
 		return wiring(argv[2]);
 	const std::string source = argc > 3 ? argv[3] : "", checks = argc > 4 ? argv[4] : "all";

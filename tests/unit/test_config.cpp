@@ -40,6 +40,8 @@ TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
 	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_identity, built_in.tracker.head_pose.w_identity);
 	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_focal, built_in.tracker.head_pose.w_focal);
 	EXPECT_EQ(from_file.tracker.landmark_inits, built_in.tracker.landmark_inits);
+	EXPECT_EQ(from_file.tracker.box_hold_px, built_in.tracker.box_hold_px);
+	EXPECT_EQ(from_file.pointer.calibration.model, built_in.pointer.calibration.model);
 	EXPECT_EQ(from_file.tracker.head_pose.has_principal_point,
 		  built_in.tracker.head_pose.has_principal_point);
 	EXPECT_EQ(from_file.camera_config.buffer_count, built_in.camera_config.buffer_count);
@@ -76,6 +78,18 @@ TEST(Config, ValuesAreApplied)
 	EXPECT_EQ(config.log_level, LogLevel::Debug);
 	EXPECT_EQ(config.max_frames, 7);
 	EXPECT_EQ(config.source_path, "test.toml");
+}
+
+TEST(Config, BoxHoldKey)
+{
+	Config config;
+	std::string error;
+	ASSERT_TRUE(parse_config("[tracker]\nbox_hold_px = 3\n", "t.toml", config, error)) << error;
+	EXPECT_EQ(config.tracker.box_hold_px, 3);
+	EXPECT_FALSE(parse_config("[tracker]\nbox_hold_px = 21\n", "t.toml", config, error));
+	EXPECT_NE(error.find("t.toml:2: key 'tracker.box_hold_px'"), std::string::npos) << error;
+	EXPECT_FALSE(parse_config("[tracker]\nbox_hold_px = 1.5\n", "t.toml", config, error));
+	EXPECT_NE(error.find("tracker.box_hold_px"), std::string::npos) << error;
 }
 
 TEST(Config, UnknownKeyNamesFileLineAndKey)

@@ -123,7 +123,7 @@ TEST(PointerFit, RecoversKnownAffineMapFromNoisySamples)
 	}
 	PointerFit fit;
 	std::string error;
-	ASSERT_TRUE(fit_affine(measured.data(), target.data(), 9, fit, error)) << error;
+	ASSERT_TRUE(fit_pointer_map(measured.data(), target.data(), 9, CalibrationModel::Affine, fit, error)) << error;
 	const PointerFit truth = known_map();
 	for (int i = 0; i < 3; ++i) {
 		EXPECT_NEAR(fit.yaw[i], truth.yaw[i], 0.03) << i;
@@ -140,14 +140,79 @@ TEST(PointerFit, RejectsTooFewAndCollinear)
 	Angles m[5], t[5];
 	PointerFit fit;
 	std::string error;
-	EXPECT_FALSE(fit_affine(m, t, 2, fit, error));
+	EXPECT_FALSE(fit_pointer_map(m, t, 2, CalibrationModel::Affine, fit, error));
 	EXPECT_NE(error.find("at least 3"), std::string::npos) << error;
 	for (int i = 0; i < 5; ++i) {
 		m[i] = { i * 2.0 * kDeg, 0.0 };    // only yaw moves
 		t[i] = { i * 2.0 * kDeg, i * 1.0 * kDeg };
 	}
-	EXPECT_FALSE(fit_affine(m, t, 5, fit, error));
+	EXPECT_FALSE(fit_pointer_map(m, t, 5, CalibrationModel::Affine, fit, error));
 	EXPECT_NE(error.find("do not spread"), std::string::npos) << error;
+}
+
+// A tracked head that turns the less the more it is tilted (docs/POINTER.md):
+// measured = affine + yaw * pitch, which an affine map cannot undo.
+TEST(PointerFit, BilinearModelTakesACrossTermTheAffineCannot)
+{
+	std::vector<Angles> measured, target;
+	// The calibration layout of 5 targets: centre and four corners.
+	const double corners[5][2] = { { 0, 0 }, { -1, -1 }, { 1, -1 }, { -1, 1 }, { 1, 1 } };
+	for (const auto &c : corners) {
+		const Angles t{ 12.0 * c[0] * kDeg, 8.0 * c[1] * kDeg };
+		measured.push_back({ 0.01 + 0.8 * t.yaw + 0.05 * t.pitch - 1.5 * t.yaw * t.pitch,
+				     -0.02 + 0.02 * t.yaw + 0.9 * t.pitch + 0.6 * t.yaw * t.yaw });
+		target.push_back(t);
+	}
+	PointerFit affine, bilinear;
+	std::string error;
+	ASSERT_TRUE(fit_pointer_map(measured.data(), target.data(), 5, CalibrationModel::Affine,
+				    affine, error))
+		<< error;
+	ASSERT_TRUE(fit_pointer_map(measured.data(), target.data(), 5, CalibrationModel::Bilinear,
+				    bilinear, error))
+		<< error;
+	EXPECT_EQ(affine.model, CalibrationModel::Affine);
+	EXPECT_EQ(bilinear.model, CalibrationModel::Bilinear);
+	EXPECT_EQ(affine.yaw[3], 0.0);
+	// The yaw cross term is undone exactly on the targets; what is left is
+	// pitch's yaw^2, which neither model has.
+	std::printf("5 targets: affine fit %.3f deg RMS, bilinear %.3f deg\n", affine.fit_rms_deg,
+		    bilinear.fit_rms_deg);
+	EXPECT_GT(affine.fit_rms_deg, 0.25);
+	EXPECT_LT(bilinear.fit_rms_deg, 0.5 * affine.fit_rms_deg);
+	// Between the targets (a point the fit has not seen) it is closer too.
+	const Angles t{ 6.0 * kDeg, -4.0 * kDeg };
+	const Angles m{ 0.01 + 0.8 * t.yaw + 0.05 * t.pitch - 1.5 * t.yaw * t.pitch,
+			-0.02 + 0.02 * t.yaw + 0.9 * t.pitch + 0.6 * t.yaw * t.yaw };
+	const Angles a = apply_fit(affine, m), b = apply_fit(bilinear, m);
+	EXPECT_LT(std::fabs(b.yaw - t.yaw), 0.5 * std::fabs(a.yaw - t.yaw));
+}
+
+TEST(PointerFit, BilinearNeedsFiveFixationsTowardsTheCorners)
+{
+	Angles m[5], t[5];
+	PointerFit fit;
+	std::string error;
+	// Centre and the four edge middles: yaw * pitch is 0 on all of them.
+	const double cross[5][2] = { { 0, 0 }, { -1, 0 }, { 1, 0 }, { 0, -1 }, { 0, 1 } };
+	for (int i = 0; i < 5; ++i) {
+		m[i] = { 10.0 * cross[i][0] * kDeg, 6.0 * cross[i][1] * kDeg };
+		t[i] = m[i];
+	}
+	EXPECT_FALSE(fit_pointer_map(m, t, 4, CalibrationModel::Bilinear, fit, error));
+	EXPECT_NE(error.find("at least 5"), std::string::npos) << error;
+	EXPECT_FALSE(fit_pointer_map(m, t, 5, CalibrationModel::Bilinear, fit, error));
+	EXPECT_NE(error.find("bilinear term undetermined"), std::string::npos) << error;
+	EXPECT_FALSE(fit.valid);
+	EXPECT_TRUE(fit_pointer_map(m, t, 5, CalibrationModel::Affine, fit, error)) << error;
+	// A map that folds: the targets' order reversed in yaw on one side only.
+	const double corners[5][2] = { { 0, 0 }, { -1, -1 }, { 1, -1 }, { -1, 1 }, { 1, 1 } };
+	for (int i = 0; i < 5; ++i) {
+		t[i] = { 10.0 * corners[i][0] * kDeg, 6.0 * corners[i][1] * kDeg };
+		m[i] = { corners[i][1] > 0 ? t[i].yaw : -t[i].yaw, t[i].pitch };
+	}
+	EXPECT_FALSE(fit_pointer_map(m, t, 5, CalibrationModel::Bilinear, fit, error));
+	EXPECT_NE(error.find("folds"), std::string::npos) << error;
 }
 
 namespace {
@@ -227,6 +292,32 @@ TEST(Calibrator, ConvergesToKnownMappingAndReportsResidual)
 	raw.configure(pc, user.screen);
 	ASSERT_TRUE(raw.map(pointer_ray(user.frame(0, 700.0, 300.0), PointerSource::Gaze), p));
 	EXPECT_GT(std::hypot(p.x_px - 700.0, p.y_px - 300.0), 60.0);
+}
+
+// The bilinear model through the whole procedure, on the 5-target layout: an
+// affine truth leaves its cross term near 0 and validates as well.
+TEST(Calibrator, BilinearModelConvergesOnFiveTargets)
+{
+	User user;
+	user.noise_deg = 0.5;
+	CalibrationConfig config;
+	config.targets = 5;
+	config.model = CalibrationModel::Bilinear;
+	const CalRun run = run_calibration(user, config);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+	EXPECT_EQ(run.fit.model, CalibrationModel::Bilinear);
+	const PointerFit truth = known_map();
+	for (int i = 0; i < 3; ++i) {
+		EXPECT_NEAR(run.fit.yaw[i], truth.yaw[i], 0.05) << i;
+		EXPECT_NEAR(run.fit.pitch[i], truth.pitch[i], 0.05) << i;
+	}
+	EXPECT_LT(std::fabs(run.fit.yaw[3]), 0.6);
+	EXPECT_LT(std::fabs(run.fit.pitch[3]), 0.6);
+	EXPECT_LT(run.status.validation_deg, 0.6);
+	std::printf("bilinear, 5 targets, 0.5 deg noise: fit %.3f deg RMS, validation %.3f deg / "
+		    "%.1f px, cross terms %.3f / %.3f\n",
+		    run.status.fit_rms_deg, run.status.validation_deg, run.status.validation_px,
+		    run.fit.yaw[3], run.fit.pitch[3]);
 }
 
 TEST(Calibrator, RejectsBlinksAndRetriesATarget)
@@ -523,6 +614,23 @@ TEST(PointerFile, RoundTripAndErrors)
 	bad.replace(bad.find("yaw ") + 4, 3, "x.y");
 	EXPECT_FALSE(parse_pointer_fit(bad, back, error));
 	EXPECT_EQ(error.rfind("line 4: yaw needs three numbers", 0), 0u) << error;
+	EXPECT_EQ(back.model, CalibrationModel::Affine);
+	EXPECT_EQ(back.yaw[3], 0.0);
+	// A bilinear fit: four numbers an angle; both angles alike.
+	PointerFit cross = fit;
+	cross.model = CalibrationModel::Bilinear;
+	cross.yaw[3] = -2.5;
+	cross.pitch[3] = 0.25;
+	const std::string cross_text = format_pointer_fit(cross);
+	ASSERT_TRUE(parse_pointer_fit(cross_text, back, error)) << error;
+	EXPECT_EQ(back.model, CalibrationModel::Bilinear);
+	EXPECT_NEAR(back.yaw[3], -2.5, 1e-9);
+	EXPECT_NEAR(back.pitch[3], 0.25, 1e-9);
+	std::string mixed = cross_text;
+	mixed.erase(mixed.find(" 0.25\n"), 5);
+	EXPECT_FALSE(parse_pointer_fit(mixed, back, error));
+	EXPECT_EQ(error.rfind("line 5: yaw and pitch need the same number of coefficients", 0), 0u)
+		<< error;
 	EXPECT_FALSE(parse_pointer_fit("gazed-pointer-calibration 2\n", back, error));
 	EXPECT_NE(error.find("unsupported version '2'"), std::string::npos) << error;
 	EXPECT_FALSE(parse_pointer_fit("hello\n", back, error));
@@ -568,6 +676,15 @@ TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
 	EXPECT_EQ(config.pointer.calibrate_field, "eyes.closed");
 	EXPECT_DOUBLE_EQ(config.pointer.pointer.fixation_radius_px, 150.0);
 	EXPECT_EQ(config.pointer.pointer.fixation_frames, 5);
+	EXPECT_EQ(config.pointer.calibration.model, CalibrationModel::Affine);
+	ASSERT_TRUE(gazed::daemon::parse_config("[pointer]\ncalibration_model = \"bilinear\"\n",
+						"p.toml", config, error))
+		<< error;
+	EXPECT_EQ(config.pointer.calibration.model, CalibrationModel::Bilinear);
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\ncalibration_model = \"quadratic\"\n",
+						 "p.toml", config, error));
+	EXPECT_NE(error.find("p.toml:2: key 'pointer.calibration_model'"), std::string::npos)
+		<< error;
 	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\nfixation_frames = 0\n", "p.toml",
 						 config, error));
 	EXPECT_NE(error.find("pointer.fixation_frames"), std::string::npos) << error;

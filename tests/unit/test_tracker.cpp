@@ -235,3 +235,60 @@ TEST_F(TrackerTest, AveragedLandmarkInitsJitterLessAndStayOnTheFace)
 	EXPECT_LT(nine, 0.75 * one);
 	EXPECT_LT(offset, 2.0);
 }
+
+namespace {
+
+// How many times the box the landmarks start from changes over 40 noisy
+// copies of a still frame, and the landmarks' jitter.
+int box_changes(const algo::TrackerConfig &config, const algo::ShapePredictorModel &model,
+		const daemon::StoredFrame &still, double &jitter)
+{
+	algo::Tracker tracker;
+	CountingDetector detector;
+	std::string error;
+	EXPECT_TRUE(tracker.configure(config, model, detector, still.width, still.height, error))
+		<< error;
+	std::array<algo::Point2f, algo::kNumLandmarks> mean;
+	jitter = landmark_jitter(tracker, still, mean);
+	// landmark_jitter ran frames 0..39; run them again and watch the box.
+	algo::SplitMix64 rng{ 11 };
+	daemon::StoredFrame noisy = still;
+	int changes = 0;
+	algo::RectI last{};
+	for (std::uint64_t i = 40; i < 80; ++i) {
+		for (std::size_t p = 0; p < noisy.pixels.size(); ++p)
+			noisy.pixels[p] = std::uint8_t(std::clamp(
+				int(still.pixels[p]) + rng.in(-3, 3), 0, 255));
+		algo::FrameResult r;
+		tracker.process(noisy.view(), i, std::int64_t(i) * 33333333, i, r);
+		EXPECT_TRUE(r.face) << i;
+		if (i > 40 && !(r.face_box.left == last.left && r.face_box.top == last.top &&
+				r.face_box.right == last.right && r.face_box.bottom == last.bottom))
+			++changes;
+		last = r.face_box;
+	}
+	return changes;
+}
+
+} // namespace
+
+TEST_F(TrackerTest, BoxHoldKeepsAStillFaceOnOneBox)
+{
+	algo::TrackerConfig config;
+	double follow_jitter = 0.0, hold_jitter = 0.0;
+	const int follow = box_changes(config, model_, frames_[0], follow_jitter);
+	config.box_hold_px = 3;
+	const int hold = box_changes(config, model_, frames_[0], hold_jitter);
+	std::printf("still frame, 39 frames: the box changed %d times following the landmarks, %d "
+		    "with box_hold_px 3; landmark jitter %.3f / %.3f px RMS\n",
+		    follow, hold, follow_jitter, hold_jitter);
+	EXPECT_GT(follow, 0);
+	EXPECT_EQ(hold, 0);
+	EXPECT_LT(hold_jitter, follow_jitter);
+
+	algo::Tracker tracker;
+	std::string error;
+	config.box_hold_px = 21;
+	EXPECT_FALSE(tracker.configure(config, model_, detector_, 640, 480, error));
+	EXPECT_NE(error.find("box_hold_px"), std::string::npos) << error;
+}

@@ -1,0 +1,41 @@
+#!/bin/bash
+# The head pointer over several seeds of pointer_scenario's recording
+# (docs/POINTER.md): the same script (5 + 4 calibration targets, 6 test
+# fixations) made with a different sensor-noise seed each, run through the real
+# gazed as `pointer_scenario run DIR head`, one table row per seed with its
+# figures against the scenario's limits.
+# Usage: tools/eval-pointer-seeds.sh [BUILD_DIR [OUT_DIR [SEEDS...]]]
+#   (defaults build/default, /tmp/gazed-pointer-seeds, seeds 1 2 3 5 6 7 8 9 10)
+# Extra lines for the run's [tracker] / [pointer] sections (to compare
+# settings): GAZED_SCENARIO_TRACKER_KEYS, GAZED_SCENARIO_POINTER_KEYS.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BUILD_DIR=${1:-build/default}
+OUT=${2:-/tmp/gazed-pointer-seeds}
+shift $(( $# < 2 ? $# : 2 ))
+SEEDS=("$@")
+[ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10)
+cmake --build "$BUILD_DIR" --target gazed gazed-make-sequence pointer_scenario > /dev/null
+mkdir -p "$OUT"
+
+# One figure of a run's log: the number before the unit on the line that names it.
+figure() { grep -F "$2" "$1" | awk '{ for (i = 1; i < NF; ++i) if ($(i + 1) == "limit") { print $(i - 1); exit } }'; }
+
+printf '%-5s %-9s %-10s %-10s %-10s %-8s %s\n' seed valid_px fix_mean fix_max jitter_px lag_s result
+passed=0
+for seed in "${SEEDS[@]}"; do
+	dir="$OUT/seed$seed"
+	"$BUILD_DIR/tests/pointer_scenario" make "$dir" "$seed" > "$dir.make.log" 2>&1 ||
+		{ echo "eval-pointer-seeds: seed $seed: make failed, see $dir.make.log" >&2; exit 1; }
+	result=pass
+	"$BUILD_DIR/tests/pointer_scenario" run "$dir" head > "$dir.log" 2>&1 || result=FAIL
+	[ "$result" = pass ] && passed=$((passed + 1))
+	printf '%-5s %-9s %-10s %-10s %-10s %-8s %s\n' "$seed" \
+		"$(figure "$dir.log" "validation error (px)")" \
+		"$(figure "$dir.log" "fixation error, mean")" \
+		"$(figure "$dir.log" "fixation error, max")" \
+		"$(figure "$dir.log" "jitter during fixations")" \
+		"$(figure "$dir.log" "lag after a target change")" "$result"
+done
+echo "eval-pointer-seeds: head pointer within every limit on $passed of ${#SEEDS[@]} seeds" \
+     "(limits: validation 75 px, test fixations 60 px mean / 100 px max, jitter 8 px, lag 0.25 s)"
