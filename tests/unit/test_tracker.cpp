@@ -182,6 +182,18 @@ namespace {
 // each with its own uniform noise of +-3 grey levels (sigma 1.7, about a
 // webcam's), as gazed-make-sequence adds. RMS distance of each point from
 // its mean over the copies, and the mean shape.
+// Frame i: the still frame with its own uniform noise of +-3 grey levels.
+algo::FrameResult process_noisy(algo::Tracker &tracker, const daemon::StoredFrame &still,
+				algo::SplitMix64 &rng, std::uint64_t i, daemon::StoredFrame &noisy)
+{
+	for (std::size_t p = 0; p < noisy.pixels.size(); ++p)
+		noisy.pixels[p] = std::uint8_t(std::clamp(int(still.pixels[p]) + rng.in(-3, 3), 0, 255));
+	algo::FrameResult r;
+	tracker.process(noisy.view(), i, std::int64_t(i) * 33333333, i, r);
+	EXPECT_TRUE(r.face) << i;
+	return r;
+}
+
 double landmark_jitter(algo::Tracker &tracker, const daemon::StoredFrame &still,
 		       std::array<algo::Point2f, algo::kNumLandmarks> &mean)
 {
@@ -189,12 +201,7 @@ double landmark_jitter(algo::Tracker &tracker, const daemon::StoredFrame &still,
 	daemon::StoredFrame noisy = still;
 	std::vector<std::array<algo::Point2f, algo::kNumLandmarks>> shapes;
 	for (std::size_t i = 0; i < 40; ++i) {
-		for (std::size_t p = 0; p < noisy.pixels.size(); ++p)
-			noisy.pixels[p] = std::uint8_t(std::clamp(
-				int(still.pixels[p]) + rng.in(-3, 3), 0, 255));
-		algo::FrameResult r;
-		tracker.process(noisy.view(), i, std::int64_t(i) * 33333333, i, r);
-		EXPECT_TRUE(r.face) << i;
+		const algo::FrameResult r = process_noisy(tracker, still, rng, i, noisy);
 		if (r.face)
 			shapes.push_back(r.landmarks);
 	}
@@ -256,12 +263,7 @@ int box_changes(const algo::TrackerConfig &config, const algo::ShapePredictorMod
 	int changes = 0;
 	algo::RectI last{};
 	for (std::uint64_t i = 40; i < 80; ++i) {
-		for (std::size_t p = 0; p < noisy.pixels.size(); ++p)
-			noisy.pixels[p] = std::uint8_t(std::clamp(
-				int(still.pixels[p]) + rng.in(-3, 3), 0, 255));
-		algo::FrameResult r;
-		tracker.process(noisy.view(), i, std::int64_t(i) * 33333333, i, r);
-		EXPECT_TRUE(r.face) << i;
+		const algo::FrameResult r = process_noisy(tracker, still, rng, i, noisy);
 		if (i > 40 && !(r.face_box.left == last.left && r.face_box.top == last.top &&
 				r.face_box.right == last.right && r.face_box.bottom == last.bottom))
 			++changes;
