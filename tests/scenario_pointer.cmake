@@ -27,11 +27,8 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
         FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
     endforeach()
   endforeach()
-  # The head source's fixation error is the head pose's per-pose error
-  # (docs/POINTER.md: 0.73 deg of yaw RMS, about 85 px each degree), its
-  # jitter what the fixation stabiliser leaves of the landmarks' wander; the
-  # gaze's pitch does not follow the recording closely enough.
-  gazed_known_failing(pointer_scenario_head_pointing "test fixations 77 px mean / 119 px max, jitter 10.5 px, limit 60 / 100 / 8 px")
-  gazed_known_failing(pointer_scenario_gaze_calibration "validation 9.72 deg / 392 px, limit 2 deg / 75 px")
-  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 658 px mean, jitter 352 px, limit 60 / 8 px")
+  # The gaze's error is the 2D pupil centre's (docs/EYE_PIPELINE.md): a
+  # pixel of it is about 4 degrees.
+  gazed_known_failing(pointer_scenario_gaze_calibration "validation 10.47 deg / 453 px, limit 2 deg / 75 px")
+  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 625 px mean, jitter 416 px, limit 60 / 8 px")
 endif()

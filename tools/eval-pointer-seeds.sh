@@ -5,7 +5,7 @@
 # gazed as `pointer_scenario run DIR head`, one table row per seed with its
 # figures against the scenario's limits.
 # Usage: tools/eval-pointer-seeds.sh [BUILD_DIR [OUT_DIR [SEEDS...]]]
-#   (defaults build/default, /tmp/gazed-pointer-seeds, seeds 1 2 3 5 6 7 8 9 10)
+#   (defaults build/default, /tmp/gazed-pointer-seeds, seeds 1-3 and 5-14)
 # Extra lines for the run's [tracker] / [pointer] sections (to compare
 # settings): GAZED_SCENARIO_TRACKER_KEYS, GAZED_SCENARIO_POINTER_KEYS.
 set -euo pipefail
@@ -14,7 +14,7 @@ BUILD_DIR=${1:-build/default}
 OUT=${2:-/tmp/gazed-pointer-seeds}
 shift $(( $# < 2 ? $# : 2 ))
 SEEDS=("$@")
-[ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10)
+[ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10 11 12 13 14)
 cmake --build "$BUILD_DIR" --target gazed gazed-make-sequence pointer_scenario > /dev/null
 mkdir -p "$OUT"
 

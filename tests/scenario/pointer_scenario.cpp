@@ -43,7 +43,9 @@ const char *kPhoto = "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jp
 constexpr double kSettle = 0.6, kCollect = 0.8;      // per calibration target
 constexpr double kHeadRamp = 0.25;                   // head turn to a new target
 constexpr double kTestHold = 1.5;                    // per test fixation
-constexpr int kTargets = 5, kValidation = 4;
+// The procedure's most targets: with 5 the head pointer's bilinear fit
+// misses the test fixations' limits on every seed (docs/POINTER.md).
+constexpr int kTargets = 9, kValidation = 4;
 // Of a 24-frame window the eye stage holds about 40 % (two-eye outliers) and
 // its frame-to-frame noise puts a quarter over saccade_deg_s: about 11 left.
 // A retry would put the daemon out of step with the script, so 5 suffice.
@@ -57,7 +59,7 @@ constexpr int kHeadLandmarkInits = 9;
 // example: about three times the unstabilised pointer's jitter.
 constexpr int kHeadFixationRadius = 150;
 // [tracker] box_hold_px and [pointer] calibration_model of the head run, as
-// README's example (chosen on seeds 1-3 of this script, docs/POINTER.md).
+// README's example (docs/POINTER.md says on which seeds they were chosen).
 constexpr int kHeadBoxHold = 3;
 constexpr const char *kHeadCalibrationModel = "bilinear";
 
@@ -312,7 +314,8 @@ int wiring(const std::string &dir)
 		std::ofstream(out + "/gazed.toml")
 			<< "[pointer]\nenabled = true\nsource = \"gaze\"\ncalibrate_on_start = "
 			<< (calibrate ? "true" : "false") << "\ncalibration_file = \"" << out
-			<< "/calibration.txt\"\nmin_samples = 1\nmax_retries = 0\n";
+			<< "/calibration.txt\"\ntargets = " << kTargets
+			<< "\nmin_samples = 1\nmax_retries = 0\n";
 	};
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
 				"/gazed.toml --camera replay:" + rec + " --results " + out +
