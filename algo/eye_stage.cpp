@@ -122,20 +122,17 @@ void EyeStage::process(const GrayImageView &image, const HeadPoseEstimator &head
 	std::array<float, 2> forest_open{ 1.0f, 1.0f }, ear{ -1.0f, -1.0f }, area{ -1.0f, -1.0f };
 	for (int eye = 0; eye < 2; ++eye) {
 		const std::array<Point2f, kEyeLandmarkCount> points = eye_landmarks(out, eye);
-		bool look = true;
 		if (close_) {
 			forest_open[eye] = close_->open_probability(image, points, kSides[eye]);
 			ear[eye] = eye_aspect_ratio(points);
-			// An eye already closed on the forest and the lids is held
-			// without looking at it.
-			look = !(config_.failure_handling &&
-				 fusion_[eye].preview(forest_open[eye], ear[eye]).open <
-					 config_.closed_threshold);
 		}
+		// Every eye is observed, also one the forest and the lids call
+		// closed: the other eye's decision compares the two iris areas (a
+		// wink's open eye is told from the winking one by them alone), and
+		// two open eyes, the worst case, cost as much. A closed eye's gaze
+		// is held all the same (process_observations()).
 		obs_[eye].valid = false;
 		obs_[eye].pupil_valid = false;
-		if (!look)
-			continue;
 		observer_.observe(image, points, kSides[eye], obs_[eye]);
 		area[eye] = iris_area(obs_[eye], points);
 	}

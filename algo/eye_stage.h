@@ -5,9 +5,10 @@
 //   - an eye whose P(open) is below closed_threshold is closed: it keeps its
 //     previous state, flagged held. P(open) is the eye-close forest's fused
 //     with the eyelid landmarks' eye aspect ratio against this person's
-//     open-eye baseline and, for an eye that is observed, its iris area
-//     against the other eye's (algo/eye_aspect.h). An eye already closed on
-//     the forest and the lids is not observed (no time spent);
+//     open-eye baseline and its iris area against the other eye's
+//     (algo/eye_aspect.h). Both eyes are observed in every frame with a
+//     face, also one the forest and the lids call closed: the other eye's
+//     decision needs its iris area (the cost is that of two open eyes);
 //   - an eye whose observation gives no estimate keeps its previous state;
 //   - when both eyes were estimated and their joint state is an outlier of
 //     the two-eye k-means prior (algo/binocular_prior.h, >= 0.2 rad from

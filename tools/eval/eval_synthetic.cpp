@@ -411,8 +411,8 @@ int run(int argc, char **argv)
 			if (!o.manual()) {
 				stage->process(frame.view(), *mean_identity, result);
 			} else {
-				// The closed decision as EyeStage::process() makes it: forest
-				// and lids first, then the iris areas of the eyes looked at.
+				// The closed decision as EyeStage::process() makes it: forest,
+				// lids and both eyes' iris areas.
 				std::array<float, 2> open{}, forest_open{}, ear{}, area{ -1.0f, -1.0f };
 				for (int eye = 0; eye < 2; ++eye) {
 					const algo::EyeSide side = eye ? algo::EyeSide::Left : algo::EyeSide::Right;
@@ -423,9 +423,6 @@ int run(int argc, char **argv)
 					ear[eye] = algo::eye_aspect_ratio(points);
 					algo::EyeObservation &ob = (*oracle_obs)[eye];
 					ob.valid = ob.pupil_valid = false;
-					if (config.failure_handling &&
-					    fusion[eye].preview(forest_open[eye], ear[eye]).open < config.closed_threshold)
-						continue;
 					if (!observer->prepare(frame.view(), points, side, ob))
 						continue;
 					const auto fill_labels = [&](algo::EyeObservation &target) {
