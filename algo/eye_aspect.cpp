@@ -35,6 +35,10 @@ bool check_eye_aspect_config(const EyeAspectConfig &config, std::string &error)
 		error = "eye stage: iris_closed_ratio must be between 0 and 1";
 		return false;
 	}
+	if (!(config.iris_open_ratio > 0.0f && config.iris_open_ratio <= 2.0f)) {
+		error = "eye stage: iris_open_ratio must be above 0 and at most 2";
+		return false;
+	}
 	if (config.baseline_min_frames < 1 || config.baseline_min_frames > config.baseline_frames) {
 		error = "eye stage: the open-eye baselines' minimum frames must be between 1 and "
 			"ear_baseline_frames";
@@ -148,6 +152,21 @@ EyeOpenness EyeOpennessFusion::decide(float forest_open, float ear, float iris,
 		log_odds += std::min(0.0f, logit(ratio_open_probability(iris_relative,
 									 config_.iris_closed_ratio)));
 		out.iris_fused = true;
+		// The open eye of a wink: the landmarks lower its lids with the
+		// winking one's, and only the iris tells the two apart. Both must
+		// agree: the other eye's iris gone (also true when both are nearly
+		// shut and this one merely less so) and this eye's own iris near
+		// its open area (false in a blink, and looking down lowers both
+		// eyes' alike, leaving the relative near 1).
+		if (iris_relative > 0.0f && out.iris_ratio > 0.0f) {
+			const float other_closed = -logit(ratio_open_probability(
+				1.0f / iris_relative, config_.iris_closed_ratio));
+			const float own_open =
+				logit(ratio_open_probability(out.iris_ratio, config_.iris_open_ratio));
+			const float open_term = std::max(0.0f, std::min(other_closed, own_open));
+			log_odds += open_term;
+			out.iris_open = open_term > 0.0f;
+		}
 	}
 	if (out.fused || out.iris_fused)
 		out.open = logistic(log_odds);

@@ -13,8 +13,13 @@
 //     eye's iris ratio over the other eye's, because looking down or far to
 //     the side shrinks both eyes' iris areas alike and would otherwise add
 //     to the lids' drop as if it were independent evidence of a closure. It
-//     only ever argues for closed: two irises alike say nothing about
-//     whether both lids are shut;
+//     argues for closed when this eye's iris is much smaller than the
+//     other's; two irises alike say nothing about whether both lids are
+//     shut. It argues for open only for the open eye of a wink: the other
+//     eye's iris gone (its relative below iris_closed_ratio) while this
+//     eye's own ratio is near its open baseline (above iris_open_ratio),
+//     because the landmarks lower both eyes' lids in a wink and would
+//     otherwise close the open eye too;
 //   - ratio = measure / baseline, where the baseline is a high quantile of
 //     this person's recent open-eye measures (fixed-capacity ring; reset when
 //     the face is lost or the user changes), because open-eye values differ
@@ -48,6 +53,9 @@ struct EyeAspectConfig {
 	float closed_ratio = 0.75f;     // ear / baseline where the geometry alone says 0.5
 	bool iris_enabled = true;       // false: no iris area in the decision
 	float iris_closed_ratio = 0.75f; // iris ratio over the other eye's where it alone says 0.5
+	// Own iris ratio (area / baseline) where the open-eye term of a wink's
+	// open eye is 0; it grows above. (0, 2]; 2 leaves it out in practice.
+	float iris_open_ratio = 0.7f;
 	int baseline_frames = 90;       // open-eye values kept per measure (3 s at 30 fps)
 	int baseline_min_frames = 10;   // before that, the measure takes no part
 	float baseline_quantile = 0.8f; // of the kept values: robust to a few closed ones
@@ -105,6 +113,7 @@ struct EyeOpenness {
 	float iris_relative = -1.0f; // iris_ratio over the other eye's; -1 none
 	bool fused = false;         // the geometry took part
 	bool iris_fused = false;    // the iris area took part
+	bool iris_open = false;     // the iris argued open (the open eye of a wink)
 };
 
 // Per eye: keeps the baseline, fuses each frame.

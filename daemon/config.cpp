@@ -312,6 +312,7 @@ const std::vector<Key> &keys()
 		{ "eyes", "ear_baseline_frames", integer(10, algo::kOpenBaselineCapacity, [](Config &c, std::int64_t v) { c.eyes.ear_baseline_frames = int(v); }) },
 		{ "eyes", "iris_fusion", boolean([](Config &c, bool v) { c.eyes.iris_fusion = v; }) },
 		{ "eyes", "iris_closed_ratio", number(0.05, 0.95, [](Config &c, double v) { c.eyes.iris_closed_ratio = float(v); }) },
+		{ "eyes", "iris_open_ratio", number(0.05, 2.0, [](Config &c, double v) { c.eyes.iris_open_ratio = float(v); }) },
 		{ "eyes", "failure_handling", boolean([](Config &c, bool v) { c.eyes.failure_handling = v; }) },
 		{ "eyes", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.eyes.calibration_frames = int(v); }) },
 

@@ -59,6 +59,7 @@ algo::EyeStageConfig eye_stage_config(const EyesConfig &config, const EyeModels 
 	out.aspect.baseline_frames = config.ear_baseline_frames;
 	out.aspect.iris_enabled = config.iris_fusion;
 	out.aspect.iris_closed_ratio = config.iris_closed_ratio;
+	out.aspect.iris_open_ratio = config.iris_open_ratio;
 	out.failure_handling = config.failure_handling;
 	out.calibration.frames = config.calibration_frames;
 	return out;

@@ -31,6 +31,7 @@ struct EyesConfig {
 	int ear_baseline_frames = 90;          // both measures' open-eye baselines
 	bool iris_fusion = true;
 	float iris_closed_ratio = 0.75f;
+	float iris_open_ratio = 0.7f;
 	bool failure_handling = true;
 	int calibration_frames = 20;
 };

@@ -174,16 +174,19 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_EQ(from_file.eyes.ear_baseline_frames, built_in.eyes.ear_baseline_frames);
 	EXPECT_EQ(from_file.eyes.iris_fusion, built_in.eyes.iris_fusion);
 	EXPECT_FLOAT_EQ(from_file.eyes.iris_closed_ratio, built_in.eyes.iris_closed_ratio);
+	EXPECT_FLOAT_EQ(from_file.eyes.iris_open_ratio, built_in.eyes.iris_open_ratio);
 	const gazed::algo::EyeAspectConfig algo_defaults;
 	EXPECT_EQ(built_in.eyes.ear_fusion, algo_defaults.enabled);
 	EXPECT_FLOAT_EQ(built_in.eyes.ear_closed_ratio, algo_defaults.closed_ratio);
 	EXPECT_EQ(built_in.eyes.ear_baseline_frames, algo_defaults.baseline_frames);
 	EXPECT_EQ(built_in.eyes.iris_fusion, algo_defaults.iris_enabled);
 	EXPECT_FLOAT_EQ(built_in.eyes.iris_closed_ratio, algo_defaults.iris_closed_ratio);
+	EXPECT_FLOAT_EQ(built_in.eyes.iris_open_ratio, algo_defaults.iris_open_ratio);
 
 	Config config;
 	ASSERT_TRUE(parse("[eyes]\near_fusion = false\near_closed_ratio = 0.6\n"
-			  "ear_baseline_frames = 120\niris_fusion = false\niris_closed_ratio = 0.55\n",
+			  "ear_baseline_frames = 120\niris_fusion = false\niris_closed_ratio = 0.55\n"
+			  "iris_open_ratio = 0.8\n",
 			  config, error))
 		<< error;
 	EXPECT_FALSE(config.eyes.ear_fusion);
@@ -196,6 +199,7 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_EQ(stage.aspect.baseline_frames, 120);
 	EXPECT_FALSE(stage.aspect.iris_enabled);
 	EXPECT_FLOAT_EQ(stage.aspect.iris_closed_ratio, 0.55f);
+	EXPECT_FLOAT_EQ(stage.aspect.iris_open_ratio, 0.8f);
 
 	EXPECT_FALSE(parse("[eyes]\near_closed_ratio = 1.5\n", config, error));
 	EXPECT_NE(error.find("eyes.ear_closed_ratio"), std::string::npos) << error;
@@ -203,4 +207,6 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_NE(error.find("eyes.ear_baseline_frames"), std::string::npos) << error;
 	EXPECT_FALSE(parse("[eyes]\niris_closed_ratio = 0\n", config, error));
 	EXPECT_NE(error.find("eyes.iris_closed_ratio"), std::string::npos) << error;
+	EXPECT_FALSE(parse("[eyes]\niris_open_ratio = 3\n", config, error));
+	EXPECT_NE(error.find("eyes.iris_open_ratio"), std::string::npos) << error;
 }

@@ -4,7 +4,8 @@
 // fixed capacity, what joins them, reset) and the fusion (the geometry
 // decides a closure the forest only half sees, a confident forest vetoes or
 // confirms, one eye's iris gone against the other's closes a wink the lids
-// do not show, both irises shrinking alike does not). No allocation per frame.
+// do not show, both irises shrinking alike does not, the open eye of a wink
+// keeps its iris and stays open). No allocation per frame.
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -275,6 +276,45 @@ TEST(EyeAspect, OneIrisGoneAgainstTheOtherClosesAWinkTheLidsDoNotShow)
 	EXPECT_EQ(right.iris_baseline().count(), before);
 }
 
+TEST(EyeAspect, TheOpenEyeOfAWinkKeepsItsIrisAndStaysOpen)
+{
+	// Seed 12's right wink, the left (open) eye: the landmarks lower its lids
+	// with the winking eye's (EAR 0.65 of its open one), the forest is unsure
+	// (0.62), its own iris is still 0.8 of its open area while the winking
+	// eye's is 0.4: relative 2.
+	EyeOpennessFusion left = configured();
+	feed(left, 30, 0.9f, 0.30f);
+	feed_iris(left, 30, 0.05f);
+	const float lids = 0.65f * 0.30f;
+	const EyeOpenness without = left.preview(0.62f, lids);
+	EXPECT_LT(without.open, 0.5f);
+	const EyeOpenness open_eye = left.update(0.62f, lids, 0.8f * 0.05f, 2.0f);
+	EXPECT_TRUE(open_eye.iris_open);
+	EXPECT_GT(open_eye.open, 0.5f);
+	// Not in a blink: both irises mostly gone, this one less (own 0.5,
+	// relative 2 again): the own ratio is below iris_open_ratio.
+	const EyeOpenness blink = left.update(0.62f, lids, 0.5f * 0.05f, 2.0f);
+	EXPECT_FALSE(blink.iris_open);
+	EXPECT_NEAR(blink.open, without.open, 1e-6f);
+	// Not when the other eye's iris is about as large (relative 1.1): the
+	// other eye is not winking.
+	const EyeOpenness alike = left.update(0.62f, lids, 0.8f * 0.05f, 1.1f);
+	EXPECT_FALSE(alike.iris_open);
+	EXPECT_NEAR(alike.open, without.open, 1e-6f);
+	// Bounded by the weaker of the two: just above iris_open_ratio the term
+	// is small and a confident closed forest stays closed.
+	EXPECT_LT(left.update(0.1f, lids, 0.72f * 0.05f, 4.0f).open, 0.5f);
+	// iris_open_ratio = 2 leaves it out.
+	EyeAspectConfig off;
+	off.iris_open_ratio = 2.0f;
+	EyeOpennessFusion g = configured(off);
+	feed(g, 30, 0.9f, 0.30f);
+	feed_iris(g, 30, 0.05f);
+	const EyeOpenness no_term = g.update(0.62f, lids, 0.8f * 0.05f, 2.0f);
+	EXPECT_FALSE(no_term.iris_open);
+	EXPECT_LT(no_term.open, 0.5f);
+}
+
 TEST(EyeAspect, IrisTakesNoPartUntilItsBaselineIsReadyOrWhenDisabled)
 {
 	EyeOpennessFusion f = configured();
@@ -321,6 +361,10 @@ TEST(EyeAspect, ConfigIsChecked)
 	c = {};
 	c.baseline_min_frames = c.baseline_frames + 1;
 	EXPECT_FALSE(check_eye_aspect_config(c, error));
+	c = {};
+	c.iris_open_ratio = 0.0f;
+	EXPECT_FALSE(check_eye_aspect_config(c, error));
+	EXPECT_NE(error.find("iris_open_ratio"), std::string::npos) << error;
 	// The eye stage refuses a bad one.
 	EyeStageConfig stage_config;
 	stage_config.aspect.closed_ratio = 0.0f;
