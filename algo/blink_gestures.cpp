@@ -102,12 +102,14 @@ bool BlinkGestures::step_eye(Eye &eye, bool closed, std::int64_t t)
 		eye.closed_at = t;
 		eye.open_run = 0;
 		eye.closed_frames = 1;
+		eye.longest_closed_frames = std::max(eye.longest_closed_frames, 1);
 		++eye.closures;
 		return true;
 	case EyeState::Closed:
 		if (closed) {
 			eye.open_run = 0;   // an open flicker inside the closure: bridged
 			++eye.closed_frames;
+			eye.longest_closed_frames = std::max(eye.longest_closed_frames, eye.closed_frames);
 			return false;
 		}
 		if (eye.open_run++ == 0)
@@ -129,6 +131,22 @@ Gesture BlinkGestures::classify(std::int64_t t, float &duration_ms)
 	const Eye &r = right_;
 	const Eye &l = left_;
 	duration_ms = 0.0f;
+	// A wink whose open eye flickered closed more than once, each time for
+	// flicker_frames frames or fewer.
+	const int flicker = config_.flicker_frames;
+	for (const Eye *w : { &r, &l }) {
+		const Eye &o = w == &r ? l : r;
+		if (!config_.wink || w->closures != 1 || w->closed_frames <= flicker || o.closures < 2 ||
+		    o.longest_closed_frames > flicker)
+			continue;
+		const std::int64_t wink = w->reopened_at - w->closed_at;
+		if (wink < ms_ns(config_.wink_hold_ms) || wink > ms_ns(config_.wink_max_ms))
+			continue;
+		duration_ms = ns_ms(wink);
+		if (!episode_eligible_)
+			return Gesture::None;
+		return w == &r ? Gesture::WinkRight : Gesture::WinkLeft;
+	}
 	if (r.closures > 1 || l.closures > 1)
 		return Gesture::None;   // an eye closed twice while the other stayed shut: no pattern
 	const std::int64_t end = std::max(r.closures ? r.reopened_at : 0, l.closures ? l.reopened_at : 0);
@@ -138,7 +156,6 @@ Gesture BlinkGestures::classify(std::int64_t t, float &duration_ms)
 					  std::max(r.closed_at, l.closed_at);
 		// A closed flicker of the open eye (flicker_frames frames or fewer)
 		// during a wink does not spoil the wink.
-		const int flicker = config_.flicker_frames;
 		if (config_.wink && (r.closed_frames <= flicker) != (l.closed_frames <= flicker)) {
 			const Eye &winking = r.closed_frames > flicker ? r : l;
 			const std::int64_t wink = winking.reopened_at - winking.closed_at;
@@ -231,6 +248,8 @@ GestureResult BlinkGestures::update(const GestureInput &in)
 			open_hold_ = false;
 			right_.closures = right_.state == EyeState::Closed ? 1 : 0;
 			left_.closures = left_.state == EyeState::Closed ? 1 : 0;
+			right_.longest_closed_frames = right_.state == EyeState::Closed ? right_.closed_frames : 0;
+			left_.longest_closed_frames = left_.state == EyeState::Closed ? left_.closed_frames : 0;
 		} else if (episode_ && !any_closed) {
 			episode_ = false;
 			float duration_ms = 0.0f;

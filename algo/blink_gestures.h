@@ -67,6 +67,7 @@ private:
 		std::int64_t open_run_since = 0;   // t of the run's first frame
 		int closures = 0;                  // in the current episode
 		int closed_frames = 0;             // closed frames of the last closure
+		int longest_closed_frames = 0;     // of the episode's closures
 		std::int64_t closed_at = 0;        // the last closure's first closed frame
 		std::int64_t reopened_at = 0;      // its first open frame
 	};

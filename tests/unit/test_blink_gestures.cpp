@@ -227,6 +227,42 @@ TEST_P(AtFps, WinksAreTheirOwnGestures)
 	EXPECT_EQ(fired[0].gesture, Gesture::WinkLeft);
 }
 
+TEST_P(AtFps, OpenEyeFlickeringClosedMoreThanOnceInAWinkIsStillTheWink)
+{
+	// Seed 12 of tools/eval-blink-seeds.sh: the landmarks lower both lids in
+	// a wink, and the open eye was seen closed on two single frames of it.
+	// Segments of whole frames, their boundaries half a frame off the frames.
+	const double fps = GetParam();
+	const double period = 1000.0 / fps;
+	const auto n = [&](int frames, bool right, bool left) {
+		return Segment{ frames * period, right, left };
+	};
+	const int f = int(std::lround(fps / 30.0));   // frames per 33 ms
+	const auto wink = [&](int open_eye_closed_frames) {
+		return std::vector<Segment>{ { 1000.0 - 0.5 * period, false, false },
+					     n(4 * f, true, false),
+					     n(open_eye_closed_frames, true, true),
+					     n(6 * f, true, false),
+					     n(open_eye_closed_frames, true, true),
+					     n(4 * f, true, false),
+					     n(45 * f, false, false) };
+	};
+	Runner run(all_on(), fps);
+	auto fired = run.run(wink(1));
+	ASSERT_EQ(fired.size(), 1u);
+	EXPECT_EQ(fired[0].gesture, Gesture::WinkRight);
+	EXPECT_GT(fired[0].duration_ms, 450.0f);
+	// Longer than a flicker (3 frames) twice: the other eye closed too, no
+	// pattern.
+	Runner run2(all_on(), fps);
+	EXPECT_TRUE(run2.run(wink(3)).empty());
+	// Winks off: nothing.
+	BlinkGestureConfig no_wink = all_on();
+	no_wink.wink = false;
+	Runner run3(no_wink, fps);
+	EXPECT_TRUE(run3.run(wink(1)).empty());
+}
+
 TEST_P(AtFps, DoubleBlinkToldApartFromBlinks)
 {
 	const double fps = GetParam();
