@@ -274,7 +274,13 @@ GestureResult BlinkGestures::update(const GestureInput &in)
 	} else if (episode_) {
 		out.closed_ms = ns_ms(t - episode_start_);
 		const bool r = right_.state == EyeState::Closed, l = left_.state == EyeState::Closed;
-		const std::int64_t since = t - std::max(r ? right_.closed_at : t, l ? left_.closed_at : t);
+		// Held since the later closure of the eyes now closed (one for a wink).
+		std::int64_t latest = t;
+		if (r && l)
+			latest = std::max(right_.closed_at, left_.closed_at);
+		else if (r || l)
+			latest = r ? right_.closed_at : left_.closed_at;
+		const std::int64_t since = t - latest;
 		const bool two = r && l;
 		const int hold = two ? config_.hold_ms : config_.wink_hold_ms;
 		const int max = two ? config_.max_ms : config_.wink_max_ms;

@@ -212,6 +212,12 @@ TEST_P(AtFps, WinksAreTheirOwnGestures)
 	EXPECT_EQ(fired[0].gesture, Gesture::WinkRight);
 	EXPECT_EQ(fired[1].gesture, Gesture::WinkLeft);
 	EXPECT_EQ(fired[2].gesture, Gesture::Blink);
+	// Each wink showed armed (gesture.armed) once held for wink_hold_ms, as the blink did.
+	int armed_runs = 0;
+	for (std::size_t i = 1; i < run.results().size(); ++i)
+		armed_runs += run.results()[i].state == GestureState::Armed &&
+			      run.results()[i - 1].state != GestureState::Armed;
+	EXPECT_EQ(armed_runs, 3);
 	// A short one-eyed closure is nothing; winks off: nothing.
 	fired = run.run({ left_shut(200), open(1500) });
 	EXPECT_TRUE(fired.empty());
