@@ -127,8 +127,9 @@ public:
 		iris_baseline_.reset();
 	}
 
-	// This frame's decision without learning from it: whether the eye is
-	// worth observing before its iris area is known.
+	// This frame's decision on the forest and the lids alone, without
+	// learning from it (the eye stage no longer needs it since it observes
+	// every eye; kept for telling what the iris term changed).
 	EyeOpenness preview(float forest_open, float ear) const;
 
 	// iris_area / baseline; -1 while the baseline fills or without an area.

@@ -169,7 +169,8 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 			pointer_.set_fit(calibrator_.fit());
 			GAZED_LOG_INFO("pointer: calibration done: %s fit %.2f deg RMS, validation "
 				       "%.2f deg / %.1f px, %s (%d retries, %d samples rejected)",
-				       algo::calibration_model_name(calibrator_.fit().model), s.fit_rms_deg, s.validation_deg, s.validation_px,
+				       algo::calibration_model_name(calibrator_.fit().model),
+				       s.fit_rms_deg, s.validation_deg, s.validation_px,
 				       s.good ? "good" : "poor", s.retries, s.rejected_samples);
 			std::string error;
 			if (!settings_.calibration_file.empty() &&

@@ -123,7 +123,9 @@ TEST(PointerFit, RecoversKnownAffineMapFromNoisySamples)
 	}
 	PointerFit fit;
 	std::string error;
-	ASSERT_TRUE(fit_pointer_map(measured.data(), target.data(), 9, CalibrationModel::Affine, fit, error)) << error;
+	ASSERT_TRUE(fit_pointer_map(measured.data(), target.data(), 9, CalibrationModel::Affine, fit,
+				    error))
+		<< error;
 	const PointerFit truth = known_map();
 	for (int i = 0; i < 3; ++i) {
 		EXPECT_NEAR(fit.yaw[i], truth.yaw[i], 0.03) << i;
