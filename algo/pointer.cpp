@@ -240,8 +240,8 @@ std::string format_pointer_fit(const PointerFit &fit)
 		      "validation_px %.2f\n"
 		      "end\n",
 		      pointer_source_name(fit.source), fit.yaw[0], fit.yaw[1], fit.yaw[2],
-		      cross_yaw, fit.pitch[0], fit.pitch[1], fit.pitch[2], cross_pitch, fit.targets, fit.fit_rms_deg, fit.validation_deg,
-		      fit.validation_px);
+		      cross_yaw, fit.pitch[0], fit.pitch[1], fit.pitch[2], cross_pitch, fit.targets,
+		      fit.fit_rms_deg, fit.validation_deg, fit.validation_px);
 	return text;
 }
 
