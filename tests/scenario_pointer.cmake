@@ -7,6 +7,7 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   target_include_directories(pointer_scenario PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(pointer_scenario PRIVATE
     GAZED_BINARY_DIR="${PROJECT_BINARY_DIR}"
+    GAZED_SHARED_DATA="${GAZED_SHARED_DATA}"
     GAZED_TOOL_EMULATOR="${GAZED_TOOL_EMULATOR}"
     GAZED_BIN="$<TARGET_FILE:gazed>")
   add_dependencies(pointer_scenario gazed gazed-make-sequence)
@@ -27,8 +28,10 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
         FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
     endforeach()
   endforeach()
-  # The gaze's error is the 2D pupil centre's (docs/EYE_PIPELINE.md): a
-  # pixel of it is about 4 degrees.
-  gazed_known_failing(pointer_scenario_gaze_calibration "validation 10.47 deg / 453 px, limit 2 deg / 75 px")
-  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 625 px mean, jitter 416 px, limit 60 / 8 px")
+  # The gaze pointer's recording is of ../shared/data/pupils-dev/0040.jpg
+  # (skipped where absent). Its calibration meets its limits; the test
+  # fixations miss theirs: the gaze's per-target error of about 3 degrees
+  # RMS is not a smooth function a calibration can take out
+  # (docs/POINTER.md).
+  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 82 px mean / 178 px max, jitter 29 px, lag 0.38 s, limits 60 / 100 / 8 px, 0.25 s")
 endif()

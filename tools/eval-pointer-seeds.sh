@@ -1,19 +1,23 @@
 #!/bin/bash
-# The head pointer over several seeds of pointer_scenario's recording
-# (docs/POINTER.md): the same script (5 + 4 calibration targets, 6 test
-# fixations) made with a different sensor-noise seed each, run through the real
-# gazed as `pointer_scenario run DIR head`, one table row per seed with its
-# figures against the scenario's limits.
+# The head (or gaze) pointer over several seeds of pointer_scenario's
+# recordings (docs/POINTER.md): the same script (9 + 4 calibration targets, 6
+# test fixations) made with a different sensor-noise seed each, run through the
+# real gazed as `pointer_scenario run DIR SOURCE`, one table row per seed with
+# its figures against the scenario's limits.
 # Usage: tools/eval-pointer-seeds.sh [BUILD_DIR [OUT_DIR [SEEDS...]]]
 #   (defaults build/default, /tmp/gazed-pointer-seeds, seeds 1-3 and 5-14)
 # Extra lines for the run's [tracker] / [pointer] sections (to compare
 # settings): GAZED_SCENARIO_TRACKER_KEYS, GAZED_SCENARIO_POINTER_KEYS.
+# GAZED_POINTER_SOURCE=gaze runs the gaze pointer (its recording needs
+# ../shared/data); head by default.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${1:-build/default}
 OUT=${2:-/tmp/gazed-pointer-seeds}
 shift $(( $# < 2 ? $# : 2 ))
 SEEDS=("$@")
+SOURCE=${GAZED_POINTER_SOURCE:-head}
+case "$SOURCE" in head|gaze) ;; *) echo "eval-pointer-seeds: GAZED_POINTER_SOURCE must be head or gaze, not '$SOURCE'" >&2; exit 2 ;; esac
 [ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10 11 12 13 14)
 cmake --build "$BUILD_DIR" --target gazed gazed-make-sequence pointer_scenario > /dev/null
 mkdir -p "$OUT"
@@ -28,7 +32,7 @@ for seed in "${SEEDS[@]}"; do
 	"$BUILD_DIR/tests/pointer_scenario" make "$dir" "$seed" > "$dir.make.log" 2>&1 ||
 		{ echo "eval-pointer-seeds: seed $seed: make failed, see $dir.make.log" >&2; exit 1; }
 	result=pass
-	"$BUILD_DIR/tests/pointer_scenario" run "$dir" head > "$dir.log" 2>&1 || result=FAIL
+	"$BUILD_DIR/tests/pointer_scenario" run "$dir" "$SOURCE" > "$dir.log" 2>&1 || result=FAIL
 	[ "$result" = pass ] && passed=$((passed + 1))
 	printf '%-5s %-9s %-10s %-10s %-10s %-8s %s\n' "$seed" \
 		"$(figure "$dir.log" "validation error (px)")" \
@@ -37,5 +41,5 @@ for seed in "${SEEDS[@]}"; do
 		"$(figure "$dir.log" "jitter during fixations")" \
 		"$(figure "$dir.log" "lag after a target change")" "$result"
 done
-echo "eval-pointer-seeds: head pointer within every limit on $passed of ${#SEEDS[@]} seeds" \
+echo "eval-pointer-seeds: $SOURCE pointer within every limit on $passed of ${#SEEDS[@]} seeds" \
      "(limits: validation 75 px, test fixations 60 px mean / 100 px max, jitter 8 px, lag 0.25 s)"

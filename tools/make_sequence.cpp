@@ -36,6 +36,9 @@ using eyesynth::Point3d;
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// The iris-disc centre's distance from the eyeball centre (12.5 mm sphere,
+// 6 mm iris radius): where the truth's pupil_px is.
+const double kIrisDiscDepthMm = std::sqrt(12.5 * 12.5 - 6.0 * 6.0);
 
 // ---- Script ----------------------------------------------------------------
 
@@ -64,6 +67,10 @@ struct Script {
 	int width = 640, height = 480;
 	std::uint64_t seed = 1;
 	double noise = 1.5;
+	// Lid-eye coupling (`lids_follow UPPER LOWER`): the share of the iris
+	// centre's vertical travel that each lid follows. 0 0 keeps the photo's
+	// lids whatever the gaze.
+	double lid_follow_upper = 0.0, lid_follow_lower = 0.0;
 	std::vector<Segment> segments;
 };
 
@@ -142,6 +149,15 @@ bool parse_script(std::istream &in, const std::string &where, Script &script, st
 					return fail("seed must be >= 0");
 				script.seed = static_cast<std::uint64_t>(v);
 			}
+			continue;
+		}
+		if (command == "lids_follow") {
+			double u = 0, l = 0;
+			if (flags.size() != 2 || !parse_double(flags[0], u) ||
+			    !parse_double(flags[1], l) || u < 0.0 || u > 1.5 || l < 0.0 || l > 1.5)
+				return fail("lids_follow needs UPPER LOWER in 0..1.5");
+			script.lid_follow_upper = u;
+			script.lid_follow_lower = l;
 			continue;
 		}
 		if (command == "size") {
@@ -228,7 +244,8 @@ bool parse_script(std::istream &in, const std::string &where, Script &script, st
 			}
 		} else {
 			return fail("unknown command '" + command +
-				    "' (fps, size, seed, noise, fixate, saccade, blink, wink, double_blink, head, lost)");
+				    "' (fps, size, seed, noise, lids_follow, fixate, saccade, blink, wink, "
+				    "double_blink, head, lost)");
 		}
 		if (!unknown.empty())
 			return fail(command + " has no parameter '" + unknown + "'");
@@ -310,6 +327,12 @@ Point3d mat_vec(const std::array<double, 9> &r, const Point3d &p)
 {
 	return {r[0] * p.x + r[1] * p.y + r[2] * p.z, r[3] * p.x + r[4] * p.y + r[5] * p.z,
 		r[6] * p.x + r[7] * p.y + r[8] * p.z};
+}
+
+Point3d mat_vec_transposed(const std::array<double, 9> &r, const Point3d &p)
+{
+	return {r[0] * p.x + r[3] * p.y + r[6] * p.z, r[1] * p.x + r[4] * p.y + r[7] * p.z,
+		r[2] * p.x + r[5] * p.y + r[8] * p.z};
 }
 
 Point3d unit(const Point3d &p)
@@ -1043,13 +1066,45 @@ int main(int argc, char **argv)
 					g = unit(Point3d{a.x + (b.x - a.x) * k, a.y + (b.y - a.y) * k, a.z + (b.z - a.z) * k});
 				}
 				scene.gaze = g;
-				// Lids: the photo's, closing the upper lid onto the lower one
-				// (the face model's eyelid mode: up 1, lower 0.15), then warped.
+				// Lids: the photo's, moved with the gaze's elevation (lids_follow),
+				// closing the upper lid onto the lower one (the face model's
+				// eyelid mode: up 1, lower 0.15), then warped.
 				double o = state.openness[e];
-				std::array<algo::Point2f, 6> lids = lids0[e];
 				const int up[2] = {1, 2}, lo[2] = {5, 4};
+				std::array<algo::Point2f, 6> open_lids = lids0[e];
+				const double follow_up = script.lid_follow_upper,
+					     follow_low = script.lid_follow_lower;
+				if (follow_up != 0.0 || follow_low != 0.0) {
+					// Real lids ride on the eye: with fixed ones an eye looking
+					// 10 degrees down from the photo's gaze at the camera hides
+					// its iris centre under the lower lid. The travel is the
+					// iris centre's on the eyeball, in the head frame, from the
+					// photo's gaze (at the camera), drawn at the photo's scale
+					// across the corner line.
+					const Point3d &c0 = centre0[e];
+					const std::array<double, 9> rh = mat_mul(rm, r0);
+					const Point3d gh = mat_vec_transposed(rh, g);
+					const Point3d ref =
+						mat_vec_transposed(r0, unit(Point3d{-c0.x, -c0.y, -c0.z}));
+					const double travel = kIrisDiscDepthMm * (gh.y - ref.y) * focal / c0.z;
+					const algo::Point2f &a = lids0[e][0], &b = lids0[e][3];
+					double nx = -(b.y - a.y), ny = b.x - a.x;
+					const double len = std::hypot(nx, ny);
+					if (ny < 0.0)
+						nx = -nx, ny = -ny;
+					nx /= len;
+					ny /= len;
+					for (int k = 0; k < 2; k++) {
+						algo::Point2f &pu = open_lids[up[k]], &pl = open_lids[lo[k]];
+						pu.x += static_cast<float>(follow_up * travel * nx);
+						pu.y += static_cast<float>(follow_up * travel * ny);
+						pl.x += static_cast<float>(follow_low * travel * nx);
+						pl.y += static_cast<float>(follow_low * travel * ny);
+					}
+				}
+				std::array<algo::Point2f, 6> lids = open_lids;
 				for (int k = 0; k < 2; k++) {
-					algo::Point2f pu = lids0[e][up[k]], pl = lids0[e][lo[k]];
+					algo::Point2f pu = open_lids[up[k]], pl = open_lids[lo[k]];
 					double c = (1.0 - o) / 1.15;
 					algo::Point2f nu{static_cast<float>(pu.x + c * (pl.x - pu.x)), static_cast<float>(pu.y + c * (pl.y - pu.y))};
 					algo::Point2f nl{static_cast<float>(pl.x - 0.15 * c * (pl.x - pu.x)), static_cast<float>(pl.y - 0.15 * c * (pl.y - pu.y))};
@@ -1077,7 +1132,7 @@ int main(int argc, char **argv)
 							       region, error) < 0)
 					return std::fprintf(stderr, "gazed-make-sequence: frame %ld: %s\n", f, error.c_str()), 7;
 				const Point3d &c = scene.eyeball_centre_mm;
-				double disc = std::sqrt(12.5 * 12.5 - 6.0 * 6.0);
+				const double disc = kIrisDiscDepthMm;
 				algo::Point2f pupil = eyesynth::project(scene.camera, Point3d{c.x + disc * g.x, c.y + disc * g.y, c.z + disc * g.z});
 				bool visible = eyesynth::lid_aperture_distance(lids, scene.side, pupil) < 0.0f;
 				bool closed = o < eyesynth::kClosedOpenness || !visible;

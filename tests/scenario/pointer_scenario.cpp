@@ -4,10 +4,11 @@
 // the calibration residual it reports, the pointer's accuracy on the test
 // fixations, its jitter during fixations and its lag after target changes.
 //
-//   pointer_scenario make DIR [SEED]     write DIR/pointer.gzrec (+ truth); the
-//                                        sensor noise's seed, 5 by default (the
-//                                        ctest recording), others for
-//                                        tools/eval-pointer-seeds.sh
+//   pointer_scenario make DIR [SEED]     write DIR/pointer.gzrec (+ truth) for the
+//                                        head and DIR/pointer-gaze.gzrec for the
+//                                        gaze; the sensor noise's seed, 5 by
+//                                        default (the ctest recordings), others
+//                                        for tools/eval-pointer-seeds.sh
 //   pointer_scenario wiring DIR          calibration shown, saved, reloaded
 //   pointer_scenario run DIR head|gaze [calibration|pointing]
 //                                        run gazed on it and check the limits:
@@ -37,7 +38,18 @@ using namespace gazed;
 
 namespace {
 
+// The head pointer's face. Its eyes are slits (about 23 x 6 px at 640x480,
+// behind glasses): with the lids following the gaze their iris still fills
+// the aperture and its centre is not observable (docs/POINTER.md), so the
+// gaze pointer's recording is of a real photo with open eyes, read in place
+// from ../shared/data (absent: the gaze tests are skipped).
 const char *kPhoto = "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg";
+const char *kGazePhoto = "/pupils-dev/0040.jpg";
+// Real lids ride on the eye (docs/SYNTHETIC_SEQUENCES.md): the upper lid
+// follows all of the iris centre's vertical travel, the lower lid a third.
+// Without it the truth itself had the iris centre under a lid on 96 % of
+// this recording's frames: the screen is below the camera.
+const char *kLidsFollow = "lids_follow 1.0 0.3";
 
 // The procedure's timing (config below) and the scripted user's.
 constexpr double kSettle = 0.6, kCollect = 0.8;      // per calibration target
@@ -91,6 +103,18 @@ std::string move_to(const std::array<double, 2> &f, double hold)
 	return text;
 }
 
+// One recording of the script: the photo's face, with lid-eye coupling.
+int make_recording(const std::string &photo, const std::string &script, const std::string &out)
+{
+	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
+	std::ofstream(out + ".script") << script;
+	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + tool + " --photo " + photo +
+				" --out " + out + ".gzrec --script " + out + ".script";
+	const test::CommandResult r = test::run_command(cmd);
+	std::printf("%s\n%s%s", cmd.c_str(), r.out.c_str(), r.err.c_str());
+	return r.exit_code == 0 ? 0 : 1;
+}
+
 int make(const std::string &dir, int seed)
 {
 	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
@@ -99,7 +123,8 @@ int make(const std::string &dir, int seed)
 		return 77;
 	}
 	std::filesystem::create_directories(dir);
-	std::string script = "fps 30\nsize 640 480\nseed " + std::to_string(seed) + "\n";
+	std::string script = std::string("fps 30\nsize 640 480\n") + kLidsFollow + "\nseed " +
+			     std::to_string(seed) + "\n";
 	const algo::CalibrationConfig c = calibration();
 	for (int i = 0; i < kTargets; ++i)
 		script += move_to(algo::calibration_target(c, i), kSettle + kCollect);
@@ -107,12 +132,15 @@ int make(const std::string &dir, int seed)
 		script += move_to(algo::validation_target(c, i), kSettle + kCollect);
 	for (const auto &t : kTests)
 		script += move_to(t, kTestHold);
-	std::ofstream(dir + "/pointer.script") << script;
-	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + tool + " --photo " + kPhoto +
-				" --out " + dir + "/pointer.gzrec --script " + dir + "/pointer.script";
-	const test::CommandResult r = test::run_command(cmd);
-	std::printf("%s\n%s%s", cmd.c_str(), r.out.c_str(), r.err.c_str());
-	return r.exit_code == 0 ? 0 : 1;
+	if (make_recording(kPhoto, script, dir + "/pointer") != 0)
+		return 1;
+	const std::string gaze_photo = std::string(GAZED_SHARED_DATA) + kGazePhoto;
+	std::filesystem::remove(dir + "/pointer-gaze.gzrec");
+	if (!std::filesystem::exists(gaze_photo)) {
+		std::printf("the gaze recording is skipped: %s is absent\n", gaze_photo.c_str());
+		return 0;
+	}
+	return make_recording(gaze_photo, script, dir + "/pointer-gaze");
 }
 
 bool number_after(const std::string &line, const std::string &key, double &value)
@@ -139,9 +167,10 @@ int check(bool ok, const char *what, double value, double limit, const char *uni
 
 int run(const std::string &dir, const std::string &source, const std::string &checks)
 {
-	const std::string rec = dir + "/pointer.gzrec";
+	const std::string rec = dir + (source == "head" ? "/pointer.gzrec" : "/pointer-gaze.gzrec");
 	if (!std::filesystem::exists(rec)) {
-		std::printf("skipped: %s missing (the make step was skipped)\n", rec.c_str());
+		std::printf("skipped: %s missing (the make step was skipped, or for the gaze "
+			    "%s%s is absent)\n", rec.c_str(), GAZED_SHARED_DATA, kGazePhoto);
 		return 77;
 	}
 	// Its own folder per check set: ctest may run two at once.
@@ -296,10 +325,12 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 	return (calibration && failed[0]) || (pointing && failed[1]) ? 1 : 0;
 }
 
-// The daemon's wiring, whatever the eye pipeline's accuracy: with
+// The daemon's wiring, whatever the pipeline's accuracy: with
 // calibrate_on_start the pointer output is each target in turn (the host
 // cursor shows it), the fit is saved, and a second run loads it and starts
-// calibrated without calibrating again.
+// calibrated without calibrating again. The head source: its recording has
+// no ../shared/data photo, and with one sample a target its ray only needs
+// a face (the gaze's can be held or an outlier for a whole window).
 int wiring(const std::string &dir)
 {
 	const std::string rec = dir + "/pointer.gzrec";
@@ -312,7 +343,7 @@ int wiring(const std::string &dir)
 	std::filesystem::remove(out + "/calibration.txt");
 	const auto config = [&](bool calibrate) {
 		std::ofstream(out + "/gazed.toml")
-			<< "[pointer]\nenabled = true\nsource = \"gaze\"\ncalibrate_on_start = "
+			<< "[pointer]\nenabled = true\nsource = \"head\"\ncalibrate_on_start = "
 			<< (calibrate ? "true" : "false") << "\ncalibration_file = \"" << out
 			<< "/calibration.txt\"\ntargets = " << kTargets
 			<< "\nmin_samples = 1\nmax_retries = 0\n";

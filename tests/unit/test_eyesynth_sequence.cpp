@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -230,4 +231,98 @@ TEST(EyeSynthSequence, DepthWarpHasParallax)
 	// outline 48 mm behind them about 20 mm apart: ~20 px at this distance.
 	EXPECT_GT(shift[0], 12.0);
 	EXPECT_LT(std::fabs(shift[1]), 4.0);
+}
+
+// `lids_follow UPPER LOWER`: the lids ride on the eye's elevation. Looking
+// into the camera (the photo's own gaze) they are the photo's; looking down
+// at the middle of a screen below the camera (about 20 degrees), the upper lid
+// comes down by UPPER and the lower lid by LOWER of the iris centre's travel,
+// and the iris centre the fixed lids hide stays in the aperture.
+TEST(EyeSynthSequence, LidsFollowTheGaze)
+{
+	const std::string tool = sequence_tool_or_skip();
+	const std::string dir = std::string(GAZED_BINARY_DIR) + "/test_eyesynth_sequence";
+	std::filesystem::create_directories(dir);
+	struct Eye {
+		bool visible = false;
+		// upper/lower: the means of lids 1-2 and 4-5
+		double pupil_y = 0, upper_y = 0, lower_y = 0;
+	};
+	// [follow][frame: first (at the camera), last (down)][eye]
+	Eye eyes[2][2][2];
+	for (int follow = 0; follow < 2; follow++) {
+		const std::string out = dir + "/lids_" + std::to_string(follow) + ".gzrec";
+		const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + tool + " --photo " +
+					kPhoto + " --out " + out + " --seed 3 --scenario '" +
+					(follow ? "lids_follow 1.0 0.3; " : "") +
+					"fixate x=0 y=0 z=0 dur=0.1; "
+					"fixate x=0 y=165 z=0 dur=0.2' > " +
+					dir + "/lids_log.txt 2>&1";
+		ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+		std::ifstream in(out + ".truth.jsonl");
+		std::vector<std::string> lines;
+		for (std::string l; std::getline(in, l);)
+			lines.push_back(l);
+		ASSERT_EQ(lines.size(), 10u);
+		for (int f = 0; f < 2; f++) {
+			const std::string &line = f == 0 ? lines[1] : lines.back();
+			for (int e = 0; e < 2; e++) {
+				const std::size_t at =
+					line.find(e == 0 ? "\"right\":{" : "\"left\":{");
+				ASSERT_NE(at, std::string::npos) << line;
+				Eye &eye = eyes[follow][f][e];
+				eye.visible = line.find("\"pupil_visible\":true", at) <
+					      line.find("\"openness\"", at);
+				double x = 0;
+				std::size_t p = 0;
+				ASSERT_TRUE(json_number(line, "pupil_px", at, x, &p));
+				eye.pupil_y =
+					std::strtod(line.c_str() + line.find(',', p) + 1, nullptr);
+				std::size_t lids = line.find("\"lids_px\":[", at) + 11;
+				double y[6];
+				for (int k = 0; k < 6; k++) {
+					lids = line.find(',', line.find('[', lids)) + 1;
+					y[k] = std::strtod(line.c_str() + lids, nullptr);
+				}
+				eye.upper_y = 0.5 * (y[1] + y[2]);
+				eye.lower_y = 0.5 * (y[4] + y[5]);
+			}
+		}
+	}
+	for (int e = 0; e < 2; e++) {
+		const Eye &fixed_camera = eyes[0][0][e], &fixed_down = eyes[0][1][e];
+		const Eye &follow_camera = eyes[1][0][e], &follow_down = eyes[1][1][e];
+		EXPECT_TRUE(fixed_camera.visible && follow_camera.visible) << e;
+		EXPECT_NEAR(follow_camera.upper_y, fixed_camera.upper_y, 0.01) << e;
+		EXPECT_NEAR(follow_camera.lower_y, fixed_camera.lower_y, 0.01) << e;
+		const double travel = follow_down.pupil_y - follow_camera.pupil_y;
+		const double upper = follow_down.upper_y - fixed_down.upper_y,
+			     lower = follow_down.lower_y - fixed_down.lower_y;
+		std::printf("eye %d: iris centre down %.2f px; upper lid %+.2f px, lower lid %+.2f "
+			    "px; iris centre visible: fixed lids %s, following %s\n",
+			    e, travel, upper, lower, fixed_down.visible ? "yes" : "no",
+			    follow_down.visible ? "yes" : "no");
+		EXPECT_GT(travel, 2.0) << e;
+		EXPECT_NEAR(upper, 1.0 * travel, 0.15 * travel) << e;
+		EXPECT_NEAR(lower, 0.3 * travel, 0.15 * travel) << e;
+		EXPECT_FALSE(fixed_down.visible) << e;
+		EXPECT_TRUE(follow_down.visible) << e;
+	}
+}
+
+// A bad lids_follow names itself and where it is.
+TEST(EyeSynthSequence, BadLidsFollowIsNamed)
+{
+	const std::string tool = sequence_tool_or_skip();
+	const std::string dir = std::string(GAZED_BINARY_DIR) + "/test_eyesynth_sequence";
+	std::filesystem::create_directories(dir);
+	const std::string log = dir + "/lids_bad_log.txt";
+	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + tool + " --photo " + kPhoto +
+				" --out " + dir + "/lids_bad.gzrec" +
+				" --scenario 'lids_follow 2 0.3; fixate dur=0.1' > " + log + " 2>&1";
+	EXPECT_NE(std::system(cmd.c_str()), 0);
+	std::ifstream in(log);
+	const std::string text((std::istreambuf_iterator<char>(in)),
+			       std::istreambuf_iterator<char>());
+	EXPECT_NE(text.find("lids_follow needs UPPER LOWER in 0..1.5"), std::string::npos) << text;
 }
