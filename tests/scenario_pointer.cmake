@@ -31,7 +31,6 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   # The gaze pointer's recording is of ../shared/data/pupils-dev/0040.jpg
   # (skipped where absent). Its calibration meets its limits; the test
   # fixations miss theirs: the gaze's per-target error of about 3 degrees
-  # RMS is not a smooth function a calibration can take out
-  # (docs/POINTER.md).
+  # RMS is not taken out by any calibration model tried (docs/POINTER.md).
   gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 82 px mean / 178 px max, jitter 29 px, lag 0.38 s, limits 60 / 100 / 8 px, 0.25 s")
 endif()

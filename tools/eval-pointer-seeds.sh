@@ -17,7 +17,10 @@ OUT=${2:-/tmp/gazed-pointer-seeds}
 shift $(( $# < 2 ? $# : 2 ))
 SEEDS=("$@")
 SOURCE=${GAZED_POINTER_SOURCE:-head}
-case "$SOURCE" in head|gaze) ;; *) echo "eval-pointer-seeds: GAZED_POINTER_SOURCE must be head or gaze, not '$SOURCE'" >&2; exit 2 ;; esac
+case "$SOURCE" in
+head | gaze) ;;
+*) echo "eval-pointer-seeds: GAZED_POINTER_SOURCE must be head or gaze, not '$SOURCE'" >&2; exit 2 ;;
+esac
 [ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10 11 12 13 14)
 cmake --build "$BUILD_DIR" --target gazed gazed-make-sequence pointer_scenario > /dev/null
 mkdir -p "$OUT"

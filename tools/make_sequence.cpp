@@ -1075,12 +1075,12 @@ int main(int argc, char **argv)
 				const double follow_up = script.lid_follow_upper,
 					     follow_low = script.lid_follow_lower;
 				if (follow_up != 0.0 || follow_low != 0.0) {
-					// Real lids ride on the eye: with fixed ones an eye looking
-					// 10 degrees down from the photo's gaze at the camera hides
-					// its iris centre under the lower lid. The travel is the
-					// iris centre's on the eyeball, in the head frame, from the
-					// photo's gaze (at the camera), drawn at the photo's scale
-					// across the corner line.
+					// Real lids ride on the eye: with fixed ones the narrow eyes
+					// of grace_hopper.jpg, looking down at a screen below the
+					// camera, hide their iris centres under the lower lid. The
+					// travel is the iris centre's on the eyeball, in the head
+					// frame, from the photo's gaze (at the camera), drawn at the
+					// photo's scale across the corner line.
 					const Point3d &c0 = centre0[e];
 					const std::array<double, 9> rh = mat_mul(rm, r0);
 					const Point3d gh = mat_vec_transposed(rh, g);

@@ -46,9 +46,9 @@ namespace {
 const char *kPhoto = "/usr/share/matplotlib/mpl-data/sample_data/grace_hopper.jpg";
 const char *kGazePhoto = "/pupils-dev/0040.jpg";
 // Real lids ride on the eye (docs/SYNTHETIC_SEQUENCES.md): the upper lid
-// follows all of the iris centre's vertical travel, the lower lid a third.
-// Without it the truth itself had the iris centre under a lid on 96 % of
-// this recording's frames: the screen is below the camera.
+// follows all of the iris centre's vertical travel, the lower lid 0.3 of it.
+// Without it the truth itself had both iris centres under a lid on 96 % of
+// the head recording's frames: the screen is below the camera.
 const char *kLidsFollow = "lids_follow 1.0 0.3";
 
 // The procedure's timing (config below) and the scripted user's.
@@ -103,10 +103,10 @@ std::string move_to(const std::array<double, 2> &f, double hold)
 	return text;
 }
 
-// One recording of the script: the photo's face, with lid-eye coupling.
-int make_recording(const std::string &photo, const std::string &script, const std::string &out)
+// One recording of the script (OUT.script, OUT.gzrec) with the photo's face.
+int make_recording(const std::string &tool, const std::string &photo, const std::string &script,
+		   const std::string &out)
 {
-	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
 	std::ofstream(out + ".script") << script;
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + tool + " --photo " + photo +
 				" --out " + out + ".gzrec --script " + out + ".script";
@@ -132,7 +132,7 @@ int make(const std::string &dir, int seed)
 		script += move_to(algo::validation_target(c, i), kSettle + kCollect);
 	for (const auto &t : kTests)
 		script += move_to(t, kTestHold);
-	if (make_recording(kPhoto, script, dir + "/pointer") != 0)
+	if (make_recording(tool, kPhoto, script, dir + "/pointer") != 0)
 		return 1;
 	const std::string gaze_photo = std::string(GAZED_SHARED_DATA) + kGazePhoto;
 	std::filesystem::remove(dir + "/pointer-gaze.gzrec");
@@ -140,7 +140,7 @@ int make(const std::string &dir, int seed)
 		std::printf("the gaze recording is skipped: %s is absent\n", gaze_photo.c_str());
 		return 0;
 	}
-	return make_recording(gaze_photo, script, dir + "/pointer-gaze");
+	return make_recording(tool, gaze_photo, script, dir + "/pointer-gaze");
 }
 
 bool number_after(const std::string &line, const std::string &key, double &value)
