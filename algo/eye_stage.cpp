@@ -20,6 +20,25 @@ std::array<Point2f, kEyeLandmarkCount> eye_landmarks(const FrameResult &r, int e
 	return points;
 }
 
+// The mean image offset of the eye's two corners, observed minus the head
+// model's projection, px; false when a corner does not project.
+bool corner_offset(const FrameResult &out, const ModelShape &neutral, int eye,
+		   const CameraIntrinsics &camera, Point2f &offset)
+{
+	const int first = eye == kEyeRight ? kRightEyeFirstLandmark : kLeftEyeFirstLandmark;
+	const Point3d t{ out.head.t_mm[0], out.head.t_mm[1], out.head.t_mm[2] };
+	float dx = 0.0f, dy = 0.0f;
+	for (int corner : { first, first + 3 }) {
+		Point2f model;
+		if (!project_point(camera, add(rotate(out.head.rotation, neutral[corner]), t), model))
+			return false;
+		dx += out.landmarks[corner].x - model.x;
+		dy += out.landmarks[corner].y - model.y;
+	}
+	offset = { 0.5f * dx, 0.5f * dy };
+	return true;
+}
+
 std::uint64_t sample_seed(std::uint64_t frame, int eye)
 {
 	SplitMix64 mix{ frame * 2 + std::uint64_t(eye) + 0x67617a65ull };
@@ -33,6 +52,14 @@ bool EyeStage::configure_core(const EyeStageConfig &config, const BinocularPrior
 {
 	if (!(config.closed_threshold >= 0.0f && config.closed_threshold <= 1.0f)) {
 		error = "eye stage: closed_threshold must be between 0 and 1";
+		return false;
+	}
+	if (!(config.corner_anchor >= 0.0 && config.corner_anchor <= 1.0)) {
+		error = "eye stage: corner_anchor must be between 0 and 1";
+		return false;
+	}
+	if (config.corner_anchor_frames < 1 || config.corner_anchor_frames > 60) {
+		error = "eye stage: corner_anchor_frames must be between 1 and 60";
 		return false;
 	}
 	if (config.gaze.samples < 1 || config.gaze.samples > kMaxGazeSamples) {
@@ -86,6 +113,7 @@ void EyeStage::reset()
 {
 	for (GazeTracker &g : gaze_)
 		g.reset();
+	has_corner_offset_ = { false, false };
 	// The baseline is this person's: the next face may be someone else.
 	for (EyeOpennessFusion &f : fusion_)
 		f.reset();
@@ -176,6 +204,20 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 		EyeResult &r = out.eyes[eye];
 		eyeballs[eye] = eyeball_in_camera(out.head, eyeball_centre_head(neutral, kSides[eye]),
 						  iris_radius);
+		Point2f offset;
+		if (config_.corner_anchor > 0.0 && corner_offset(out, neutral, eye, camera, offset)) {
+			// Low-passed: the head fit's error changes slowly, the corners'
+			// own noise from frame to frame.
+			Point2f &smooth = corner_offset_[eye];
+			if (!has_corner_offset_[eye])
+				smooth = offset;
+			const float a = 1.0f / static_cast<float>(config_.corner_anchor_frames);
+			smooth = { smooth.x + a * (offset.x - smooth.x), smooth.y + a * (offset.y - smooth.y) };
+			has_corner_offset_[eye] = true;
+			const double mm = config_.corner_anchor * eyeballs[eye].centre.z / camera.focal_px;
+			eyeballs[eye].centre.x += mm * smooth.x;
+			eyeballs[eye].centre.y += mm * smooth.y;
+		}
 		had_state[eye] = gaze_[eye].has_state();
 		previous_phi[eye] = gaze_[eye].phi();
 		previous_theta[eye] = gaze_[eye].theta();

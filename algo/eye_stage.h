@@ -66,6 +66,20 @@ struct EyeStageConfig {
 	double outlier_rad = kDefaultBinocularOutlierRad;
 	bool failure_handling = true;   // hold on closed eyes and two-eye outliers
 	bool calibrate = true;          // false: population iris radius throughout
+	// Our addition (docs/EYE_PIPELINE.md, "The corner-anchored eyeball"):
+	// this share (0..1) of the mean image offset between an eye's two
+	// observed corner landmarks and the head model's projected corners moves
+	// that eyeball's centre, in camera x and y at its depth. The eyeballs
+	// move with the head fit's error, and 1 mm across the line of sight is
+	// about 4.6 deg of gaze; the corners are seen, so the part of that error
+	// which moves them too (translation, scale) is taken out, not a yaw or
+	// pitch error, which turns the eyeballs 11 mm behind the corners about
+	// them. 0 here (the paper's eyeball, from the head pose alone; callers
+	// without landmarks need it); the daemon's [eyes] default is 1.
+	double corner_anchor = 0.0;
+	// The corner offset is low-passed over about this many frames
+	// (exponential, 1: this frame's alone).
+	int corner_anchor_frames = 1;
 };
 
 class EyeStage {
@@ -138,6 +152,8 @@ private:
 	StageClock *clock_ = nullptr;
 	std::int64_t last_ns_ = 0;
 	std::uint64_t outliers_ = 0;
+	std::array<Point2f, 2> corner_offset_{};
+	std::array<bool, 2> has_corner_offset_{};
 };
 
 } // namespace gazed::algo

@@ -6,8 +6,9 @@
 # its figures against the scenario's limits.
 # Usage: tools/eval-pointer-seeds.sh [BUILD_DIR [OUT_DIR [SEEDS...]]]
 #   (defaults build/default, /tmp/gazed-pointer-seeds, seeds 1-3 and 5-14)
-# Extra lines for the run's [tracker] / [pointer] sections (to compare
-# settings): GAZED_SCENARIO_TRACKER_KEYS, GAZED_SCENARIO_POINTER_KEYS.
+# Extra lines for the run's [tracker] / [pointer] / [eyes] sections (to compare
+# settings): GAZED_SCENARIO_TRACKER_KEYS, GAZED_SCENARIO_POINTER_KEYS,
+# GAZED_SCENARIO_EYES_KEYS.
 # GAZED_POINTER_SOURCE=gaze runs the gaze pointer (its recording needs
 # ../shared/data); head by default.
 set -euo pipefail

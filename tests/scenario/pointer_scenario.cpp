@@ -18,9 +18,10 @@
 //                                        or both (the default)
 //
 // Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
-// model). Every figure is printed. For experiments, GAZED_SCENARIO_TRACKER_KEYS
-// and GAZED_SCENARIO_POINTER_KEYS add lines to the run's [tracker] and
-// [pointer]; a head-run setting they name is left to them.
+// model). Every figure is printed. For experiments, GAZED_SCENARIO_TRACKER_KEYS,
+// GAZED_SCENARIO_POINTER_KEYS and GAZED_SCENARIO_EYES_KEYS add lines to the
+// run's [tracker], [pointer] and [eyes]; a head-run setting they name is left
+// to them.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -183,6 +184,7 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 	const bool head = source == "head";
 	const char *tracker_keys = std::getenv("GAZED_SCENARIO_TRACKER_KEYS");
 	const char *pointer_keys = std::getenv("GAZED_SCENARIO_POINTER_KEYS");
+	const char *eyes_keys = std::getenv("GAZED_SCENARIO_EYES_KEYS");
 	std::ofstream config(out + "/gazed.toml");
 	// A head setting that the experiment's keys give is theirs.
 	auto unless_given = [](const char *keys, const std::string &line) {
@@ -206,6 +208,8 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 		       << unless_given(pointer_keys, std::string("calibration_model = \"") +
 							     kHeadCalibrationModel + "\"");
 	config << (pointer_keys ? pointer_keys : "") << "\n";
+	if (eyes_keys)
+		config << "[eyes]\n" << eyes_keys << "\n";
 	config.close();
 	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
 				"/gazed.toml --camera replay:" + rec + " --results " + out +

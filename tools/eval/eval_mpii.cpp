@@ -1,4 +1,4 @@
-// gazed-eval mpii [DIR] [--models-dir DIR]
+// gazed-eval mpii [DIR] [--models-dir DIR] [--corner-anchor SHARE]
 //
 // The whole pipeline (face, landmarks, head pose, eye stage) on the one real
 // MPIIFaceGaze frame of DIR (default ../shared/data/gaze-sample, see its
@@ -12,8 +12,10 @@
 // with our 3D head position), and the 2D distance of our eye and mouth corners
 // from the data's six landmarks. A single frame: uncalibrated iris radius,
 // no temporal prior. No target; the last line is the summary.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string>
 #include <vector>
@@ -49,10 +51,13 @@ int run(int argc, char **argv)
 {
 	std::string dir = std::string(GAZED_SHARED_DATA) + "/gaze-sample";
 	std::string models_dir;
+	double corner_anchor = daemon::EyesConfig{}.eyeball_corner_anchor;
 	for (int i = 1; i < argc; ++i) {
 		const std::string arg = argv[i];
 		if (arg == "--models-dir" && i + 1 < argc)
 			models_dir = argv[++i];
+		else if (arg == "--corner-anchor" && i + 1 < argc)
+			corner_anchor = std::clamp(std::atof(argv[++i]), 0.0, 1.0);
 		else if (!arg.empty() && arg[0] != '-')
 			dir = arg;
 		else {
@@ -94,6 +99,7 @@ int run(int argc, char **argv)
 		return 4;
 	}
 	daemon::EyesConfig eyes;
+	eyes.eyeball_corner_anchor = corner_anchor;
 	if (!models_dir.empty()) {
 		eyes.iris_model = models_dir + "/iris.gzforest";
 		eyes.eye_close_model = models_dir + "/eye-close.gzforest";
@@ -169,7 +175,7 @@ int run(int argc, char **argv)
 
 } // namespace
 
-GAZED_EVAL_SUBCOMMAND("mpii", "[DIR] [--models-dir DIR]: gaze error on the MPIIFaceGaze sample frame",
+GAZED_EVAL_SUBCOMMAND("mpii", "[DIR] [--models-dir DIR] [--corner-anchor SHARE]: gaze error on the MPIIFaceGaze sample frame",
 		      run);
 
 } // namespace gazed::eval

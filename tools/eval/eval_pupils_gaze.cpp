@@ -48,7 +48,8 @@ const FailureModels &failure_models()
 	return models;
 }
 
-bool locate(const PupilContext &c, algo::Point2f out[2], bool centre, bool edge, bool failure)
+bool locate(const PupilContext &c, algo::Point2f out[2], bool centre, bool edge, bool failure,
+	    double corner_anchor = 0.0)
 {
 	if (!c.eyes[0] || !c.eyes[1])
 		return false;
@@ -71,6 +72,7 @@ bool locate(const PupilContext &c, algo::Point2f out[2], bool centre, bool edge,
 	config.gaze.use_centre = centre;
 	config.gaze.use_edge = edge;
 	config.failure_handling = failure;
+	config.corner_anchor = corner_anchor;
 	config.calibrate = false;
 	auto stage = std::make_unique<algo::EyeStage>();
 	if (!stage->configure_core(config, failure ? &models->prior : nullptr, error))
@@ -99,6 +101,10 @@ bool gaze_both(const PupilContext &c, algo::Point2f out[2]) { return locate(c, o
 bool gaze_centre(const PupilContext &c, algo::Point2f out[2]) { return locate(c, out, true, false, false); }
 bool gaze_edge(const PupilContext &c, algo::Point2f out[2]) { return locate(c, out, false, true, false); }
 bool gaze_failure(const PupilContext &c, algo::Point2f out[2]) { return locate(c, out, true, true, true); }
+bool gaze_corner_anchor(const PupilContext &c, algo::Point2f out[2])
+{
+	return locate(c, out, true, true, false, 1.0);
+}
 
 } // namespace
 
@@ -106,5 +112,6 @@ GAZED_EVAL_PUPIL_METHOD("gaze centre term", gaze_centre);
 GAZED_EVAL_PUPIL_METHOD("gaze edge term", gaze_edge);
 GAZED_EVAL_PUPIL_METHOD("gaze both terms", gaze_both);
 GAZED_EVAL_PUPIL_METHOD("gaze both + failure handling", gaze_failure);
+GAZED_EVAL_PUPIL_METHOD("gaze both, corner-anchored eyeball", gaze_corner_anchor);
 
 } // namespace gazed::eval

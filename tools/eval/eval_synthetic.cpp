@@ -2,6 +2,7 @@
 //                      [--focal PX] [--oracle-iris] [--no-failure-handling]
 //                      [--centre-only] [--edge-only] [--oracle-landmarks]
 //                      [--oracle-pupil] [--oracle-radius] [--compare-iris]
+//                      [--corner-anchor SHARE] [--corner-frames N]
 // Oracles, each replacing one estimate by the renderer's truth so that its
 // share of the error can be measured (any combination):
 //   --oracle-iris       the iris classifier's probability map -> the true iris
@@ -106,6 +107,8 @@ struct Options {
 	std::uint64_t seed = 2016;
 	std::string models_dir;
 	bool failure_handling = true;
+	double corner_anchor = daemon::EyesConfig{}.eyeball_corner_anchor;
+	int corner_frames = daemon::EyesConfig{}.eyeball_corner_frames;
 	bool use_centre = true;
 	bool use_edge = true;
 	double focal_px = 700.0;
@@ -193,6 +196,10 @@ int run(int argc, char **argv)
 			o.models_dir = next();
 		else if (arg == "--no-failure-handling")
 			o.failure_handling = false;
+		else if (arg == "--corner-anchor")
+			o.corner_anchor = std::clamp(std::atof(next()), 0.0, 1.0);
+		else if (arg == "--corner-frames")
+			o.corner_frames = std::clamp(std::atoi(next()), 1, 60);
 		else if (arg == "--centre-only")
 			o.use_edge = false;
 		else if (arg == "--edge-only")
@@ -216,6 +223,8 @@ int run(int argc, char **argv)
 	}
 	algo::EyeStageConfig config = daemon::eye_stage_config(paths, *models);
 	config.failure_handling = o.failure_handling;
+	config.corner_anchor = o.corner_anchor;
+	config.corner_anchor_frames = o.corner_frames;
 	config.gaze.use_centre = o.use_centre;
 	config.gaze.use_edge = o.use_edge;
 	algo::HeadPoseConfig head_config;
@@ -657,7 +666,7 @@ int run(int argc, char **argv)
 
 GAZED_EVAL_SUBCOMMAND("synthetic", "[--sequences N] [--frames N] [--focal PX] [--oracle-iris] "
 		      "[--oracle-landmarks] [--oracle-pupil] [--oracle-radius] [--compare-iris] "
-		      "[--no-failure-handling] "
+		      "[--no-failure-handling] [--corner-anchor SHARE] [--corner-frames N] "
 		      "[--centre-only|--edge-only]: gaze error, jitter, blinks on synthetic sequences",
 		      run);
 
