@@ -58,10 +58,6 @@ bool EyeStage::configure_core(const EyeStageConfig &config, const BinocularPrior
 		error = "eye stage: corner_anchor must be between 0 and 1";
 		return false;
 	}
-	if (config.corner_anchor_frames < 1 || config.corner_anchor_frames > 60) {
-		error = "eye stage: corner_anchor_frames must be between 1 and 60";
-		return false;
-	}
 	if (config.gaze.samples < 1 || config.gaze.samples > kMaxGazeSamples) {
 		error = "eye stage: gaze samples must be between 1 and " +
 			std::to_string(kMaxGazeSamples);
@@ -113,7 +109,6 @@ void EyeStage::reset()
 {
 	for (GazeTracker &g : gaze_)
 		g.reset();
-	has_corner_offset_ = { false, false };
 	// The baseline is this person's: the next face may be someone else.
 	for (EyeOpennessFusion &f : fusion_)
 		f.reset();
@@ -206,17 +201,11 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 						  iris_radius);
 		Point2f offset;
 		if (config_.corner_anchor > 0.0 && corner_offset(out, neutral, eye, camera, offset)) {
-			// Low-passed: the head fit's error changes slowly, the corners'
-			// own noise from frame to frame.
-			Point2f &smooth = corner_offset_[eye];
-			if (!has_corner_offset_[eye])
-				smooth = offset;
-			const float a = 1.0f / static_cast<float>(config_.corner_anchor_frames);
-			smooth = { smooth.x + a * (offset.x - smooth.x), smooth.y + a * (offset.y - smooth.y) };
-			has_corner_offset_[eye] = true;
+			// This frame's offset alone: a low-pass over 3 to 5 frames
+			// lagged the head fit's own lag into the gaze (docs/EYE_PIPELINE.md).
 			const double mm = config_.corner_anchor * eyeballs[eye].centre.z / camera.focal_px;
-			eyeballs[eye].centre.x += mm * smooth.x;
-			eyeballs[eye].centre.y += mm * smooth.y;
+			eyeballs[eye].centre.x += mm * offset.x;
+			eyeballs[eye].centre.y += mm * offset.y;
 		}
 		had_state[eye] = gaze_[eye].has_state();
 		previous_phi[eye] = gaze_[eye].phi();

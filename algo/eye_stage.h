@@ -77,9 +77,6 @@ struct EyeStageConfig {
 	// them. 0 here (the paper's eyeball, from the head pose alone; callers
 	// without landmarks need it); the daemon's [eyes] default is 1.
 	double corner_anchor = 0.0;
-	// The corner offset is low-passed over about this many frames
-	// (exponential, 1: this frame's alone).
-	int corner_anchor_frames = 1;
 };
 
 class EyeStage {
@@ -152,8 +149,6 @@ private:
 	StageClock *clock_ = nullptr;
 	std::int64_t last_ns_ = 0;
 	std::uint64_t outliers_ = 0;
-	std::array<Point2f, 2> corner_offset_{};
-	std::array<bool, 2> has_corner_offset_{};
 };
 
 } // namespace gazed::algo

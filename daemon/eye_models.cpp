@@ -63,7 +63,6 @@ algo::EyeStageConfig eye_stage_config(const EyesConfig &config, const EyeModels 
 	out.failure_handling = config.failure_handling;
 	out.calibration.frames = config.calibration_frames;
 	out.corner_anchor = config.eyeball_corner_anchor;
-	out.corner_anchor_frames = config.eyeball_corner_frames;
 	return out;
 }
 

@@ -35,7 +35,6 @@ struct EyesConfig {
 	bool failure_handling = true;
 	int calibration_frames = 20;
 	double eyeball_corner_anchor = 1.0;     // algo::EyeStageConfig::corner_anchor
-	int eyeball_corner_frames = 1;          // algo::EyeStageConfig::corner_anchor_frames
 };
 
 struct EyeModels {

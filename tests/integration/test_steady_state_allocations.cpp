@@ -38,10 +38,11 @@ LoopCount count_loop(const algo::ShapePredictorModel &model,
 	EXPECT_TRUE(processor.configure(daemon::FrameProcessorConfig{}, model, frames[0].width,
 					frames[0].height, error))
 		<< error;
-	if (eyes)
+	if (eyes) {
 		EXPECT_TRUE(processor.configure_eyes(
 			daemon::eye_stage_config(daemon::EyesConfig{}, *eyes), *eyes, error))
 			<< error;
+	}
 	std::uint64_t eye_frames = 0;
 	algo::FrameResult result;
 	char line[daemon::kResultLineCapacity];
@@ -69,8 +70,9 @@ LoopCount count_loop(const algo::ShapePredictorModel &model,
 	count.verifications = processor.tracker().verifications_confirmed() +
 			      processor.tracker().verifications_rejected();
 	// With the eye stage, it really ran on the tracked frames.
-	if (eyes)
+	if (eyes) {
 		EXPECT_EQ(eye_frames, count.tracked_frames);
+	}
 	return count;
 }
 

@@ -174,7 +174,8 @@ TEST(Config, MissingFileIsAnError)
 	EXPECT_NE(error.find("/nonexistent/gazed.toml"), std::string::npos) << error;
 }
 
-// The closed decision's [eyes] keys (algo/eye_aspect.h): the shipped file's
+// The closed decision's [eyes] keys (algo/eye_aspect.h) and the eyeball corner
+// anchor (algo/eye_stage.h): the shipped file's
 // values are the built-in ones, values reach the eye stage's config, and out
 // of range is refused naming the key.
 TEST(Config, EyeAspectKeys)
@@ -189,6 +190,7 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_EQ(from_file.eyes.iris_fusion, built_in.eyes.iris_fusion);
 	EXPECT_FLOAT_EQ(from_file.eyes.iris_closed_ratio, built_in.eyes.iris_closed_ratio);
 	EXPECT_FLOAT_EQ(from_file.eyes.iris_open_ratio, built_in.eyes.iris_open_ratio);
+	EXPECT_DOUBLE_EQ(from_file.eyes.eyeball_corner_anchor, built_in.eyes.eyeball_corner_anchor);
 	const gazed::algo::EyeAspectConfig algo_defaults;
 	EXPECT_EQ(built_in.eyes.ear_fusion, algo_defaults.enabled);
 	EXPECT_FLOAT_EQ(built_in.eyes.ear_closed_ratio, algo_defaults.closed_ratio);
@@ -200,7 +202,7 @@ TEST(Config, EyeAspectKeys)
 	Config config;
 	ASSERT_TRUE(parse("[eyes]\near_fusion = false\near_closed_ratio = 0.6\n"
 			  "ear_baseline_frames = 120\niris_fusion = false\niris_closed_ratio = 0.55\n"
-			  "iris_open_ratio = 0.8\n",
+			  "iris_open_ratio = 0.8\neyeball_corner_anchor = 0.25\n",
 			  config, error))
 		<< error;
 	EXPECT_FALSE(config.eyes.ear_fusion);
@@ -214,6 +216,7 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_FALSE(stage.aspect.iris_enabled);
 	EXPECT_FLOAT_EQ(stage.aspect.iris_closed_ratio, 0.55f);
 	EXPECT_FLOAT_EQ(stage.aspect.iris_open_ratio, 0.8f);
+	EXPECT_DOUBLE_EQ(stage.corner_anchor, 0.25);
 
 	EXPECT_FALSE(parse("[eyes]\near_closed_ratio = 1.5\n", config, error));
 	EXPECT_NE(error.find("eyes.ear_closed_ratio"), std::string::npos) << error;
@@ -223,4 +226,6 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_NE(error.find("eyes.iris_closed_ratio"), std::string::npos) << error;
 	EXPECT_FALSE(parse("[eyes]\niris_open_ratio = 3\n", config, error));
 	EXPECT_NE(error.find("eyes.iris_open_ratio"), std::string::npos) << error;
+	EXPECT_FALSE(parse("[eyes]\neyeball_corner_anchor = 1.5\n", config, error));
+	EXPECT_NE(error.find("eyes.eyeball_corner_anchor"), std::string::npos) << error;
 }

@@ -12,7 +12,6 @@
 // with our 3D head position), and the 2D distance of our eye and mouth corners
 // from the data's six landmarks. A single frame: uncalibrated iris radius,
 // no temporal prior. No target; the last line is the summary.
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -57,7 +56,7 @@ int run(int argc, char **argv)
 		if (arg == "--models-dir" && i + 1 < argc)
 			models_dir = argv[++i];
 		else if (arg == "--corner-anchor" && i + 1 < argc)
-			corner_anchor = std::clamp(std::atof(argv[++i]), 0.0, 1.0);
+			corner_anchor = std::atof(argv[++i]);
 		else if (!arg.empty() && arg[0] != '-')
 			dir = arg;
 		else {

@@ -2,7 +2,7 @@
 //                      [--focal PX] [--oracle-iris] [--no-failure-handling]
 //                      [--centre-only] [--edge-only] [--oracle-landmarks]
 //                      [--oracle-pupil] [--oracle-radius] [--compare-iris]
-//                      [--corner-anchor SHARE] [--corner-frames N]
+//                      [--corner-anchor SHARE]
 // Oracles, each replacing one estimate by the renderer's truth so that its
 // share of the error can be measured (any combination):
 //   --oracle-iris       the iris classifier's probability map -> the true iris
@@ -21,7 +21,9 @@
 // The head pose is always the true one, and the eyeball centre the tracker
 // places with it (algo/eyeball.h: mean of the neutral face's eyelid points +
 // 12.5 mm depth) is the renderer's by construction: the run checks it and
-// prints the largest difference.
+// prints the largest difference. So --corner-anchor (the daemon's
+// corner-anchored eyeball, [eyes] eyeball_corner_anchor) is 0 unless given:
+// with a true head pose it can only add the corner landmarks' noise.
 //
 // The eye stage (observation with the shipped iris model, eye-close detector,
 // MAP gaze, calibration, failure handling) on synthetic sequences with known
@@ -107,8 +109,9 @@ struct Options {
 	std::uint64_t seed = 2016;
 	std::string models_dir;
 	bool failure_handling = true;
-	double corner_anchor = daemon::EyesConfig{}.eyeball_corner_anchor;
-	int corner_frames = daemon::EyesConfig{}.eyeball_corner_frames;
+	// 0, not the daemon's 1: the head pose here is the renderer's, so the
+	// anchor has no head-fit error to take out, only the corners' noise to add.
+	double corner_anchor = 0.0;
 	bool use_centre = true;
 	bool use_edge = true;
 	double focal_px = 700.0;
@@ -197,9 +200,7 @@ int run(int argc, char **argv)
 		else if (arg == "--no-failure-handling")
 			o.failure_handling = false;
 		else if (arg == "--corner-anchor")
-			o.corner_anchor = std::clamp(std::atof(next()), 0.0, 1.0);
-		else if (arg == "--corner-frames")
-			o.corner_frames = std::clamp(std::atoi(next()), 1, 60);
+			o.corner_anchor = std::atof(next());
 		else if (arg == "--centre-only")
 			o.use_edge = false;
 		else if (arg == "--edge-only")
@@ -224,7 +225,6 @@ int run(int argc, char **argv)
 	algo::EyeStageConfig config = daemon::eye_stage_config(paths, *models);
 	config.failure_handling = o.failure_handling;
 	config.corner_anchor = o.corner_anchor;
-	config.corner_anchor_frames = o.corner_frames;
 	config.gaze.use_centre = o.use_centre;
 	config.gaze.use_edge = o.use_edge;
 	algo::HeadPoseConfig head_config;
@@ -666,7 +666,7 @@ int run(int argc, char **argv)
 
 GAZED_EVAL_SUBCOMMAND("synthetic", "[--sequences N] [--frames N] [--focal PX] [--oracle-iris] "
 		      "[--oracle-landmarks] [--oracle-pupil] [--oracle-radius] [--compare-iris] "
-		      "[--no-failure-handling] [--corner-anchor SHARE] [--corner-frames N] "
+		      "[--no-failure-handling] [--corner-anchor SHARE] "
 		      "[--centre-only|--edge-only]: gaze error, jitter, blinks on synthetic sequences",
 		      run);
 
