@@ -65,8 +65,9 @@ std::array<Point2f, 4> model_corners(const test::GazeScene &scene, const HeadPos
 
 double gaze_error_deg(const FrameResult &r, const test::GazeScene &scene, const Point3d &target)
 {
-	const Point3d origin = add(scale(add(scene.eyeball(EyeSide::Right, 6.0).centre,
-					    scene.eyeball(EyeSide::Left, 6.0).centre), 0.5), Point3d{});
+	const Point3d origin = scale(add(scene.eyeball(EyeSide::Right, 6.0).centre,
+					 scene.eyeball(EyeSide::Left, 6.0).centre),
+				     0.5);
 	return test::angle_deg(Point3d{ r.gaze.dir[0], r.gaze.dir[1], r.gaze.dir[2] },
 			       sub(target, origin));
 }
