@@ -62,8 +62,9 @@ TEST_F(DaemonCli, BundledReplayGivesTheDocumentedSchema)
 		EXPECT_EQ(j["frame"], i);
 		EXPECT_TRUE(j["t_ns"].is_number_integer());
 		ASSERT_TRUE(j["face"].is_boolean());
-		if (i > 0)
+		if (i > 0) {
 			EXPECT_GT(j["t_ns"].get<long long>(), lines[i - 1]["t_ns"].get<long long>());
+		}
 		if (!j["face"])
 			continue;
 		++with_face;

@@ -1,0 +1,108 @@
+#!/usr/bin/env python3
+"""Where a gaze run on a gazed-make-sequence recording goes wrong, against its truth.
+
+Usage: tools/gaze-recording-errors.py DIR
+  DIR holds pointer-gaze.gzrec.truth.jsonl and gaze/results.jsonl, as left by
+  `pointer_scenario make DIR SEED` and `pointer_scenario run DIR gaze`.
+
+Prints (docs/POINTER.md, "The gaze pointer's recording"):
+- for each of the last six saccades (the test fixations): how far the head
+  turns and the measured gaze (camera frame, both eyes, uncalibrated) moves
+  from the 2nd to the 30th frame after the saccade's start, while the true
+  gaze stays (the pointer's lag during the head ramp), and the eyeball
+  midpoint's image position and depth against the truth's at frames 2 and 30;
+- per eye, the median distance of the observed pupil (limbus fit) and of the
+  gaze's projected pupil from the true pupil, px;
+Plain Python, no third-party modules.
+"""
+import json
+import math
+import statistics
+import sys
+
+
+def angles(v):
+    return (math.degrees(math.atan2(v[0], -v[2])),
+            math.degrees(math.asin(max(-1.0, min(1.0, v[1])))))
+
+
+def solve3(rows, values):
+    """Least squares for y = a x0 + b x1 + c (normal equations)."""
+    m = [[0.0] * 4 for _ in range(3)]
+    for x, y in zip(rows, values):
+        v = (x[0], x[1], 1.0)
+        for i in range(3):
+            for j in range(3):
+                m[i][j] += v[i] * v[j]
+            m[i][3] += v[i] * y
+    for i in range(3):
+        p = max(range(i, 3), key=lambda r: abs(m[r][i]))
+        m[i], m[p] = m[p], m[i]
+        for r in range(3):
+            if r != i:
+                f = m[r][i] / m[i][i]
+                m[r] = [a - f * b for a, b in zip(m[r], m[i])]
+    return [m[i][3] / m[i][i] for i in range(3)]
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    d = sys.argv[1]
+    try:
+        lines = open(d + '/pointer-gaze.gzrec.truth.jsonl').read().splitlines()
+        results = [json.loads(l) for l in open(d + '/gaze/results.jsonl')]
+    except OSError as e:
+        sys.exit('gaze-recording-errors: %s' % e)
+    header, truth = json.loads(lines[0]), [json.loads(l) for l in lines[1:]]
+    by_frame = {r['frame']: r for r in results}
+    starts = [i for i, t in enumerate(truth) if 'saccade' in t.get('events', [])]
+
+    def true_gaze(t):
+        c = [a + b for a, b in zip(t['right']['gaze'], t['left']['gaze'])]
+        n = math.sqrt(sum(v * v for v in c))
+        return [v / n for v in c]
+
+    for eye in ('right', 'left'):
+        obs, proj = [], []
+        for r in results:
+            e = r.get('eyes', {}).get(eye)
+            if not e or 'observed_pupil' not in e or 'pupil' not in e:
+                continue
+            tp = truth[r['frame']][eye]['pupil_px']
+            obs.append(math.dist(e['observed_pupil'], tp))
+            proj.append(math.dist(e['pupil'], tp))
+        if obs:
+            print('%s eye: from the true pupil, median: observed %.2f px, the gaze\'s '
+                  'projected pupil %.2f px (%d frames)' % (eye, statistics.median(obs),
+                                                          statistics.median(proj), len(obs)))
+
+    def project(p, focal):
+        return (header['cx'] + focal * p[0] / p[2], header['cy'] + focal * p[1] / p[2])
+
+    for s in starts[-6:]:
+        a, b = by_frame.get(s + 2), by_frame.get(s + 30)
+        if s + 30 >= len(truth) or not all(r and r.get('gaze', {}).get('valid') for r in (a, b)):
+            print('saccade at frame %d: no gaze at +2 or +30' % s)
+            continue
+        ta, tb = truth[s + 2], truth[s + 30]
+        ma, mb = angles(a['gaze']['dir']), angles(b['gaze']['dir'])
+        ga, gb = angles(true_gaze(ta)), angles(true_gaze(tb))
+        row = []
+        for r, t in ((a, ta), (b, tb)):
+            mid = [(p + q) / 2 for p, q in zip(t['right']['eyeball_centre_mm'],
+                                               t['left']['eyeball_centre_mm'])]
+            pt = project(mid, header['focal_px'])
+            o = r['gaze']['origin_mm']
+            pm = project(o, r['head']['focal_px'])
+            row.append('(%+.1f, %+.1f) px, depth %+.0f mm' % (pm[0] - pt[0], pm[1] - pt[1],
+                                                             o[2] - mid[2]))
+        print('saccade at frame %d, +2 to +30: head turns (%+.1f, %+.1f) deg, measured gaze '
+              'moves (%+.1f, %+.1f), true gaze (%+.1f, %+.1f); eyeball midpoint minus '
+              'truth %s at +2, %s at +30' % (
+                  s, tb['head']['yaw_deg'] - ta['head']['yaw_deg'],
+                  tb['head']['pitch_deg'] - ta['head']['pitch_deg'], mb[0] - ma[0],
+                  mb[1] - ma[1], gb[0] - ga[0], gb[1] - ga[1], row[0], row[1]))
+
+if __name__ == '__main__':
+    main()
