@@ -6,6 +6,8 @@ Usage: tools/gaze-recording-errors.py DIR
   `pointer_scenario make DIR SEED` and `pointer_scenario run DIR gaze`.
 
 Prints (docs/POINTER.md, "The gaze pointer's recording"):
+- the uncalibrated gaze's angle from the truth (the mean of the two eyes'),
+  median and 90th percentile;
 - for each of the last six saccades (the test fixations): how far the head
   turns and the measured gaze (camera frame, both eyes, uncalibrated) moves
   from the 2nd to the 30th frame after the saccade's start, while the true
@@ -62,6 +64,18 @@ def main():
         c = [a + b for a, b in zip(t['right']['gaze'], t['left']['gaze'])]
         n = math.sqrt(sum(v * v for v in c))
         return [v / n for v in c]
+
+    errors = []
+    for r in results:
+        if r.get('gaze', {}).get('valid') and not r['gaze'].get('held'):
+            g = true_gaze(truth[r['frame']])
+            c = sum(a * b for a, b in zip(r['gaze']['dir'], g))
+            errors.append(math.degrees(math.acos(max(-1.0, min(1.0, c)))))
+    if errors:
+        errors.sort()
+        print('uncalibrated gaze error (both eyes, frames not held): median %.2f deg, '
+              'p90 %.2f (%d frames)' % (statistics.median(errors),
+                                        errors[int(0.9 * (len(errors) - 1))], len(errors)))
 
     for eye in ('right', 'left'):
         obs, proj = [], []
