@@ -8,13 +8,13 @@ Usage: tools/gaze-recording-errors.py DIR
 Prints (docs/POINTER.md, "The gaze pointer's recording"):
 - the uncalibrated gaze's angle from the truth (the mean of the two eyes'),
   median and 90th percentile;
+- per eye, the median distance of the observed pupil (limbus fit) and of the
+  gaze's projected pupil from the true pupil, px;
 - for each of the last six saccades (the test fixations): how far the head
   turns and the measured gaze (camera frame, both eyes, uncalibrated) moves
   from the 2nd to the 30th frame after the saccade's start, while the true
   gaze stays (the pointer's lag during the head ramp), and the eyeball
-  midpoint's image position and depth against the truth's at frames 2 and 30;
-- per eye, the median distance of the observed pupil (limbus fit) and of the
-  gaze's projected pupil from the true pupil, px;
+  midpoint's image position and depth against the truth's at frames 2 and 30.
 Plain Python, no third-party modules.
 """
 import json
@@ -28,35 +28,24 @@ def angles(v):
             math.degrees(math.asin(max(-1.0, min(1.0, v[1])))))
 
 
-def solve3(rows, values):
-    """Least squares for y = a x0 + b x1 + c (normal equations)."""
-    m = [[0.0] * 4 for _ in range(3)]
-    for x, y in zip(rows, values):
-        v = (x[0], x[1], 1.0)
-        for i in range(3):
-            for j in range(3):
-                m[i][j] += v[i] * v[j]
-            m[i][3] += v[i] * y
-    for i in range(3):
-        p = max(range(i, 3), key=lambda r: abs(m[r][i]))
-        m[i], m[p] = m[p], m[i]
-        for r in range(3):
-            if r != i:
-                f = m[r][i] / m[i][i]
-                m[r] = [a - f * b for a, b in zip(m[r], m[i])]
-    return [m[i][3] / m[i][i] for i in range(3)]
-
-
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     d = sys.argv[1]
-    try:
-        lines = open(d + '/pointer-gaze.gzrec.truth.jsonl').read().splitlines()
-        results = [json.loads(l) for l in open(d + '/gaze/results.jsonl')]
-    except OSError as e:
-        sys.exit('gaze-recording-errors: %s' % e)
-    header, truth = json.loads(lines[0]), [json.loads(l) for l in lines[1:]]
+    def read_jsonl(path):
+        try:
+            with open(path) as f:
+                return [json.loads(l) for l in f if l.strip()]
+        except OSError as e:
+            sys.exit('gaze-recording-errors: %s' % e)
+        except ValueError as e:
+            sys.exit('gaze-recording-errors: %s: not JSON Lines: %s' % (path, e))
+
+    truth = read_jsonl(d + '/pointer-gaze.gzrec.truth.jsonl')
+    results = read_jsonl(d + '/gaze/results.jsonl')
+    if not truth or not truth[0].get('header'):
+        sys.exit('gaze-recording-errors: %s/pointer-gaze.gzrec.truth.jsonl: no header line' % d)
+    header, truth = truth[0], truth[1:]
     by_frame = {r['frame']: r for r in results}
     starts = [i for i, t in enumerate(truth) if 'saccade' in t.get('events', [])]
 
