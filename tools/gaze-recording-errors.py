@@ -14,7 +14,9 @@ Prints (docs/POINTER.md, "The gaze pointer's recording"):
   turns and the measured gaze (camera frame, both eyes, uncalibrated) moves
   from the 2nd to the 30th frame after the saccade's start, while the true
   gaze stays (the pointer's lag during the head ramp), and the eyeball
-  midpoint's image position and depth against the truth's at frames 2 and 30.
+  midpoint's image position and depth against the truth's at frames 2 and 30,
+  and how far each eye's pupil moves in the image over the same frames: the
+  truth's, the observed one's (limbus fit) and the gaze's projected one's.
 Plain Python, no third-party modules.
 """
 import json
@@ -106,6 +108,16 @@ def main():
                   s, tb['head']['yaw_deg'] - ta['head']['yaw_deg'],
                   tb['head']['pitch_deg'] - ta['head']['pitch_deg'], mb[0] - ma[0],
                   mb[1] - ma[1], gb[0] - ga[0], gb[1] - ga[1], row[0], row[1]))
+        moves = []
+        for eye in ('right', 'left'):
+            ea, eb = a['eyes'].get(eye, {}), b['eyes'].get(eye, {})
+            if not all(k in e for e in (ea, eb) for k in ('observed_pupil', 'pupil')):
+                continue
+            d = lambda p, q: '(%+.1f, %+.1f)' % (q[0] - p[0], q[1] - p[1])
+            moves.append('%s true %s, observed %s, the gaze\'s %s' % (
+                eye, d(ta[eye]['pupil_px'], tb[eye]['pupil_px']),
+                d(ea['observed_pupil'], eb['observed_pupil']), d(ea['pupil'], eb['pupil'])))
+        print('    the pupil moves, px: ' + '; '.join(moves))
 
 if __name__ == '__main__':
     main()
