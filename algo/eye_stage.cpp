@@ -26,11 +26,10 @@ bool corner_offset(const FrameResult &out, const ModelShape &neutral, int eye,
 		   const CameraIntrinsics &camera, Point2f &offset)
 {
 	const int first = eye == kEyeRight ? kRightEyeFirstLandmark : kLeftEyeFirstLandmark;
-	const Point3d t{ out.head.t_mm[0], out.head.t_mm[1], out.head.t_mm[2] };
 	float dx = 0.0f, dy = 0.0f;
 	for (int corner : { first, first + 3 }) {
 		Point2f model;
-		if (!project_point(camera, add(rotate(out.head.rotation, neutral[corner]), t), model))
+		if (!project_point(camera, head_point_in_camera(out.head, neutral[corner]), model))
 			return false;
 		dx += out.landmarks[corner].x - model.x;
 		dy += out.landmarks[corner].y - model.y;

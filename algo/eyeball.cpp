@@ -72,12 +72,16 @@ Point3d eyeball_centre_head(const ModelShape &neutral, EyeSide side)
 	return mean;
 }
 
+Point3d head_point_in_camera(const HeadPose &head, const Point3d &point_head)
+{
+	return add(rotate(head.rotation, point_head), Point3d{ head.t_mm[0], head.t_mm[1], head.t_mm[2] });
+}
+
 Eyeball eyeball_in_camera(const HeadPose &head, const Point3d &centre_head, double iris_radius_mm)
 {
 	Eyeball eye;
 	eye.rotation = head.rotation;
-	eye.centre = add(rotate(head.rotation, centre_head),
-			 Point3d{ head.t_mm[0], head.t_mm[1], head.t_mm[2] });
+	eye.centre = head_point_in_camera(head, centre_head);
 	eye.iris_radius_mm = iris_radius_mm;
 	return eye;
 }

@@ -99,6 +99,9 @@ Point3d eyeball_centre_head(const ModelShape &neutral, EyeSide side);
 // The eyeball in camera coordinates for the head pose of this frame.
 Eyeball eyeball_in_camera(const HeadPose &head, const Point3d &centre_head, double iris_radius_mm);
 
+// A head-frame point (model mm) in camera coordinates under head.
+Point3d head_point_in_camera(const HeadPose &head, const Point3d &point_head);
+
 // Back-projects an image point (the mean-shift centre) onto the sphere of the
 // iris-disc centres (radius iris_centre_distance()), the nearer intersection
 // with the viewing ray; a ray that misses takes the sphere point nearest to

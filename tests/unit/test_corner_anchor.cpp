@@ -56,9 +56,8 @@ FrameResult run_stage(double anchor, const test::GazeScene &scene, const HeadPos
 std::array<Point2f, 4> model_corners(const test::GazeScene &scene, const HeadPose &head)
 {
 	std::array<Point2f, 4> out;
-	const Point3d t{ head.t_mm[0], head.t_mm[1], head.t_mm[2] };
 	for (int k = 0; k < 4; ++k)
-		project_point(scene.camera, add(rotate(head.rotation, face_mean_shape()[kCorners[k]]), t),
+		project_point(scene.camera, head_point_in_camera(head, face_mean_shape()[kCorners[k]]),
 			      out[k]);
 	return out;
 }
