@@ -171,9 +171,9 @@ bool EyeObserver::configure(const ForestModel &iris_forest, const EyeObserverCon
 		error = "eye observer: need 0 < canny_low <= canny_high <= 1";
 		return false;
 	}
-	if (!(config.edge_min_distance >= 0.0f && config.edge_min_distance < config.edge_max_distance) ||
+	if (!(config.edge_min_radii >= 0.0f && config.edge_min_radii < config.edge_max_radii) ||
 	    config.edge_mask_erosion < 0 || config.edge_mask_erosion > 8) {
-		error = "eye observer: need 0 <= edge_min_distance < edge_max_distance, erosion in [0, 8]";
+		error = "eye observer: need 0 <= edge_min_radii < edge_max_radii, erosion in [0, 8]";
 		return false;
 	}
 	EyeRegionConfig region = config.region;
@@ -202,7 +202,6 @@ bool EyeObserver::prepare(const GrayImageView &image,
 	const int n = out.roi_width * out.roi_height;
 	std::fill_n(out.iris_probability_q16.begin(), n, std::uint16_t(0));
 	std::fill_n(out.silhouette.begin(), n, std::uint8_t(0));
-	out.silhouette_height_px = 0.0f;
 	table_.map(layout_, preprocessor_);
 	return true;
 }
@@ -364,7 +363,6 @@ void EyeObserver::find_pupil(EyeObservation &out) const
 			++count;
 		}
 	}
-	out.silhouette_height_px = static_cast<float>(max_y - min_y + 1) / out.roi_scale;
 
 	// Mean shift (Eq. 8): Gaussian kernel of bandwidth sigma, weighted by
 	// I_prob over o_sil, from the silhouette's centroid. The kernel is
@@ -450,13 +448,13 @@ void EyeObserver::find_edges(EyeObservation &out) const
 	if (config_.limbus_fit)
 		fit_limbus(out, bx, by, bw, bh, allowed);
 
-	// Eq. 9: distance from the centre within [min, max] x the silhouette
-	// height, gradient (dark iris to bright sclera) pointing away from it.
+	// Eq. 9: distance from the centre within [min, max] x the expected iris
+	// radius, gradient (dark iris to bright sclera) pointing away from it.
 	std::uint8_t *seeds = eroded;
 	std::fill_n(seeds, n, std::uint8_t(0));
 	const Point2f c = eye_image_to_roi(out, out.pupil_mean_shift);
-	const float sil_h = out.silhouette_height_px * out.roi_scale;
-	const float d_min = config_.edge_min_distance * sil_h, d_max = config_.edge_max_distance * sil_h;
+	const float r0 = expected_iris_radius_roi();
+	const float d_min = config_.edge_min_radii * r0, d_max = config_.edge_max_radii * r0;
 	for (int y = 0; y < bh; ++y) {
 		for (int x = 0; x < bw; ++x) {
 			const int i = y * bw + x;
@@ -478,12 +476,17 @@ void EyeObserver::find_edges(EyeObservation &out) const
 // Coarse grid (steps of r0 / 4 over +-limbus_search r0, three radii), then a
 // fine one (r0 / 12, +-r0 / 4) around the best; gx_, gy_ hold the Canny
 // gradient of the bw x bh sub-image at (bx, by).
+float EyeObserver::expected_iris_radius_roi() const
+{
+	const auto &lm = preprocessor_.roi_landmarks();
+	return config_.limbus_radius_eye_widths * std::hypot(lm[3].x - lm[0].x, lm[3].y - lm[0].y);
+}
+
 void EyeObserver::fit_limbus(EyeObservation &out, int bx, int by, int bw, int bh,
 			     const std::uint8_t *allowed) const
 {
 	const LimbusArc &arc = kLimbusArc;
-	const auto &lm = preprocessor_.roi_landmarks();
-	const float r0 = config_.limbus_radius_eye_widths * std::hypot(lm[3].x - lm[0].x, lm[3].y - lm[0].y);
+	const float r0 = expected_iris_radius_roi();
 	if (!(r0 >= 1.5f))
 		return;
 	const Point2f start = eye_image_to_roi(out, out.pupil_mean_shift);

@@ -43,11 +43,16 @@ struct EyeObserverConfig {
 	// gradient magnitude as fractions of its largest value inside o_eye.
 	float canny_high = 0.30f;
 	float canny_low = 0.12f;
-	// Eq. 9: kept edge pixels lie between these multiples of the silhouette
-	// height from the centre, and their gradient points away from it
-	// (cosine above edge_min_cosine).
-	float edge_min_distance = 0.1f;
-	float edge_max_distance = 0.6f;
+	// Eq. 9: kept edge pixels lie between these multiples of the expected
+	// iris radius (limbus_radius_eye_widths x the corner-to-corner eye
+	// width) from the centre, and their gradient points away from it
+	// (cosine above edge_min_cosine). Not the silhouette height: the lids
+	// cut the silhouette, so at 640x480 a band of 0.6 of its height ended
+	// inside the limbus and kept under the 15 edge pixels the gaze
+	// tracker's edge term needs on 79 % of eye-frames (docs/EYE_PIPELINE.md,
+	// "Edges"; before this change).
+	float edge_min_radii = 0.6f;
+	float edge_max_radii = 1.4f;
 	float edge_min_cosine = 0.0f;
 	// Keep only edges inside o_eye shrunk by this many px, so the eyelid
 	// contour itself, which also faces away from the centre, is dropped.
@@ -92,6 +97,8 @@ public:
 	const EyePreprocessor &preprocessor() const { return preprocessor_; }
 
 private:
+	// The expected iris radius in ROI px, from the eye's corner landmarks.
+	float expected_iris_radius_roi() const;
 	void fit_limbus(EyeObservation &out, int bx, int by, int bw, int bh,
 			const std::uint8_t *allowed) const;
 

@@ -47,7 +47,6 @@ struct EyeObservation {
 	Point2f pupil_mean_shift;         // the mean-shift centre (Eq. 8), image px
 	bool pupil_refined = false;       // pupil is the limbus fit's
 	float eye_height_px = 0.0f;       // eyelid opening, image px
-	float silhouette_height_px = 0.0f; // o_sil's vertical extent, image px
 };
 
 inline Point2f eye_roi_to_image(const EyeObservation &obs, Point2f roi)

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "algo/eye_observation.h"
+#include "algo/gaze_tracker.h"
 #include "algo/splitmix.h"
 #include "tests/support/alloc_counter.h"
 #include "tools/eyesynth/eye_synth.h"
@@ -251,6 +252,7 @@ TEST(EyeObserver, PupilCentreAndEdgesOnSyntheticEyes)
 	std::vector<double> errors;
 	long edges = 0, edges_near = 0;
 	long iou_inter = 0, iou_union = 0;
+	int edge_term_eyes = 0;   // enough kept edges for the gaze tracker's edge term
 	for (const auto &eye : open_eyes(150, 777)) {
 		ASSERT_TRUE(s.observer.observe(eye.image.view(), eye.landmarks, eye.side, *obs));
 		const iris_training::EyeScore score = iris_training::score_eye(eye, *obs);
@@ -275,6 +277,7 @@ TEST(EyeObserver, PupilCentreAndEdgesOnSyntheticEyes)
 			}
 		std::vector<float> dt(w * h);
 		ASSERT_TRUE(algo::distance_transform(boundary.data(), w, h, dt.data()));
+		edge_term_eyes += obs->edge_count >= algo::GazeTrackerConfig{}.min_edge_points;
 		for (int k = 0; k < obs->edge_count; ++k) {
 			const Point2f p = obs->edges[k];
 			++edges;
@@ -290,15 +293,19 @@ TEST(EyeObserver, PupilCentreAndEdgesOnSyntheticEyes)
 	const double within = double(std::count_if(errors.begin(), errors.end(), [](double e) { return e <= 0.05; })) /
 			      errors.size();
 	std::printf("synthetic open eyes: %zu, pupil error/eye width median %.4f, <=0.05: %.1f%%, "
-		    "silhouette IoU %.3f, edges %ld, within 2 px of the iris boundary %.1f%%\n",
+		    "silhouette IoU %.3f, edges %ld, within 2 px of the iris boundary %.1f%%, "
+		    "eyes with enough for the edge term %d\n",
 		    errors.size(), errors[errors.size() / 2], 100.0 * within, double(iou_inter) / iou_union,
-		    edges, 100.0 * edges_near / std::max(1L, edges));
+		    edges, 100.0 * edges_near / std::max(1L, edges), edge_term_eyes);
 	// Floors a little below what the shipped model measures (docs/EYE_PIPELINE.md).
 	EXPECT_LT(errors[errors.size() / 2], 0.09);
 	EXPECT_GT(within, 0.25);
 	EXPECT_GT(double(iou_inter) / iou_union, 0.45);
-	EXPECT_GT(edges, 150 * 3);
-	EXPECT_GT(double(edges_near) / edges, 0.3);
+	// Eq. 9's band is in iris radii: with the silhouette height it kept 1205
+	// edges, 41.7 % of them on the boundary (2299 and 77.2 % now).
+	EXPECT_GT(edges, 150 * 12);
+	EXPECT_GT(double(edges_near) / edges, 0.65);
+	EXPECT_GE(edge_term_eyes, 60);   // 68 measured
 }
 
 // The limbus fit (EyeObserverConfig::limbus_fit, on by default) on the same eyes:
