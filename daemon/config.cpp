@@ -317,6 +317,7 @@ const std::vector<Key> &keys()
 		{ "eyes", "failure_handling", boolean([](Config &c, bool v) { c.eyes.failure_handling = v; }) },
 		{ "eyes", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.eyes.calibration_frames = int(v); }) },
 		{ "eyes", "eyeball_corner_anchor", number(0.0, 1.0, [](Config &c, double v) { c.eyes.eyeball_corner_anchor = v; }) },
+		{ "eyes", "gaze_edge_weight", number(0.0, 20.0, [](Config &c, double v) { c.eyes.gaze_edge_weight = v; }) },
 
 		// [screen]: algo/screen_geometry.h
 		{ "screen", "width_mm", number(10.0, 10000.0, [](Config &c, double v) { c.screen.width_mm = v; }) },

@@ -63,6 +63,7 @@ algo::EyeStageConfig eye_stage_config(const EyesConfig &config, const EyeModels 
 	out.failure_handling = config.failure_handling;
 	out.calibration.frames = config.calibration_frames;
 	out.corner_anchor = config.eyeball_corner_anchor;
+	out.gaze.w_edge = config.gaze_edge_weight;
 	return out;
 }
 

@@ -35,6 +35,7 @@ struct EyesConfig {
 	bool failure_handling = true;
 	int calibration_frames = 20;
 	double eyeball_corner_anchor = 1.0;     // algo::EyeStageConfig::corner_anchor
+	double gaze_edge_weight = 1.0;          // algo::GazeTrackerConfig::w_edge
 };
 
 struct EyeModels {

@@ -10,7 +10,8 @@
 # settings): GAZED_SCENARIO_TRACKER_KEYS, GAZED_SCENARIO_POINTER_KEYS,
 # GAZED_SCENARIO_EYES_KEYS.
 # GAZED_POINTER_SOURCE=gaze runs the gaze pointer (its recording needs
-# ../shared/data); head by default.
+# ../shared/data); head by default. GAZED_POINTER_HEAD=still makes the gaze
+# recordings with a head that does not follow the targets (gaze only).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${1:-build/default}
@@ -21,6 +22,13 @@ SOURCE=${GAZED_POINTER_SOURCE:-head}
 case "$SOURCE" in
 head | gaze) ;;
 *) echo "eval-pointer-seeds: GAZED_POINTER_SOURCE must be head or gaze, not '$SOURCE'" >&2; exit 2 ;;
+esac
+HEAD=${GAZED_POINTER_HEAD:-follow}
+case "$HEAD" in
+follow) STILL=() ;;
+still) STILL=(still)
+	[ "$SOURCE" = gaze ] || { echo "eval-pointer-seeds: GAZED_POINTER_HEAD=still needs GAZED_POINTER_SOURCE=gaze" >&2; exit 2; } ;;
+*) echo "eval-pointer-seeds: GAZED_POINTER_HEAD must be follow or still, not '$HEAD'" >&2; exit 2 ;;
 esac
 [ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10 11 12 13 14)
 cmake --build "$BUILD_DIR" --target gazed gazed-make-sequence pointer_scenario > /dev/null
@@ -33,7 +41,7 @@ printf '%-5s %-9s %-10s %-10s %-10s %-8s %s\n' seed valid_px fix_mean fix_max ji
 passed=0
 for seed in "${SEEDS[@]}"; do
 	dir="$OUT/seed$seed"
-	"$BUILD_DIR/tests/pointer_scenario" make "$dir" "$seed" > "$dir.make.log" 2>&1 ||
+	"$BUILD_DIR/tests/pointer_scenario" make "$dir" "$seed" "${STILL[@]}" > "$dir.make.log" 2>&1 ||
 		{ echo "eval-pointer-seeds: seed $seed: make failed, see $dir.make.log" >&2; exit 1; }
 	result=pass
 	"$BUILD_DIR/tests/pointer_scenario" run "$dir" "$SOURCE" > "$dir.log" 2>&1 || result=FAIL
@@ -45,5 +53,5 @@ for seed in "${SEEDS[@]}"; do
 		"$(figure "$dir.log" "jitter during fixations")" \
 		"$(figure "$dir.log" "lag after a target change")" "$result"
 done
-echo "eval-pointer-seeds: $SOURCE pointer within every limit on $passed of ${#SEEDS[@]} seeds" \
+echo "eval-pointer-seeds: $SOURCE pointer ($HEAD head) within every limit on $passed of ${#SEEDS[@]} seeds" \
      "(limits: validation 75 px, test fixations 60 px mean / 100 px max, jitter 8 px, lag 0.25 s)"

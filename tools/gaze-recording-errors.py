@@ -16,7 +16,15 @@ Prints (docs/POINTER.md, "The gaze pointer's recording"):
   gaze stays (the pointer's lag during the head ramp), and the eyeball
   midpoint's image position and depth against the truth's at frames 2 and 30,
   and how far each eye's pupil moves in the image over the same frames: the
-  truth's, the observed one's (limbus fit) and the gaze's projected one's.
+  truth's, the observed one's (limbus fit) and the gaze's projected one's;
+- the fixations without the calibration procedure (whose retries put a
+  replay out of step): the least-squares affine map from each fixation's
+  mean uncalibrated gaze (from its 12th frame on, frames not held) to its
+  true gaze, over all fixations. Its residual is the floor that an affine
+  calibration could reach on this recording; its inverse diagonal is the
+  gaze's gain (measured degrees per true degree, yaw and pitch); the
+  frame-to-frame spread within fixations, mapped through it, is the jitter
+  in true degrees before the pointer's filters.
 Plain Python, no third-party modules.
 """
 import json
@@ -118,6 +126,78 @@ def main():
                 eye, d(ta[eye]['pupil_px'], tb[eye]['pupil_px']),
                 d(ea['observed_pupil'], eb['observed_pupil']), d(ea['pupil'], eb['pupil'])))
         print('    the pupil moves, px: ' + '; '.join(moves))
+
+    fixations(truth, by_frame, starts)
+
+
+def solve3(m, v):
+    """Solves the 3x3 system m x = v (Cramer's rule); None when singular."""
+    def det(a):
+        return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    d = det(m)
+    if abs(d) < 1e-12:
+        return None
+    out = []
+    for k in range(3):
+        mk = [[v[i] if j == k else m[i][j] for j in range(3)] for i in range(3)]
+        out.append(det(mk) / d)
+    return out
+
+
+def fixations(truth, by_frame, starts):
+    def true_angles(t):
+        c = [a + b for a, b in zip(t['right']['gaze'], t['left']['gaze'])]
+        n = math.sqrt(sum(v * v for v in c))
+        return angles([v / n for v in c])
+
+    fixes, held, total = [], 0, 0
+    for k, s in enumerate(starts):
+        end = starts[k + 1] if k + 1 < len(starts) else len(truth)
+        measured, true = [], []
+        for i in range(s + 12, end):
+            t = truth[i]
+            if not t.get('face') or 'right' not in t:
+                continue
+            total += 1
+            r = by_frame.get(t['frame'])
+            g = r.get('gaze', {}) if r else {}
+            if not g.get('valid') or g.get('held'):
+                held += 1
+                continue
+            measured.append(angles(g['dir']))
+            true.append(true_angles(t))
+        if len(measured) >= 5:
+            fixes.append((measured, [statistics.fmean(a[j] for a in true) for j in (0, 1)]))
+    if len(fixes) < 4:
+        print('fixations: fewer than 4 with a gaze, no map')
+        return
+    rows = [[statistics.fmean(a[0] for a in m), statistics.fmean(a[1] for a in m), 1.0]
+            for m, _ in fixes]
+    normal = [[sum(r[i] * r[j] for r in rows) for j in range(3)] for i in range(3)]
+    coef = []
+    for j in (0, 1):
+        c = solve3(normal, [sum(r[i] * f[1][j] for r, f in zip(rows, fixes)) for i in range(3)])
+        if c is None:
+            print('fixations: the measured gaze does not vary, no map')
+            return
+        coef.append(c)
+    apply = lambda a: [c[0] * a[0] + c[1] * a[1] + c[2] for c in coef]
+    residual = [math.dist(apply(r), f[1]) for r, f in zip(rows, fixes)]
+    spread = [0.0, 0.0]
+    for m, _ in fixes:
+        mapped = [apply(a) for a in m]
+        for j in (0, 1):
+            spread[j] += statistics.pvariance([p[j] for p in mapped])
+    print('fixations (%d, without the calibration): affine floor %.2f deg RMS, max %.2f; '
+          'gain yaw %.2f pitch %.2f; jitter %.2f / %.2f deg RMS (yaw / pitch, true degrees); '
+          'held or no gaze on %d of %d frames' % (
+              len(fixes), math.sqrt(statistics.fmean(e * e for e in residual)), max(residual),
+              1.0 / coef[0][0] if coef[0][0] else float('inf'),
+              1.0 / coef[1][1] if coef[1][1] else float('inf'),
+              math.sqrt(spread[0] / len(fixes)), math.sqrt(spread[1] / len(fixes)), held, total))
+
 
 if __name__ == '__main__':
     main()

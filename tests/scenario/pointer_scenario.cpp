@@ -4,11 +4,14 @@
 // the calibration residual it reports, the pointer's accuracy on the test
 // fixations, its jitter during fixations and its lag after target changes.
 //
-//   pointer_scenario make DIR [SEED]     write DIR/pointer.gzrec (+ truth) for the
+//   pointer_scenario make DIR [SEED [still]]
+//                                        write DIR/pointer.gzrec (+ truth) for the
 //                                        head and DIR/pointer-gaze.gzrec for the
 //                                        gaze; the sensor noise's seed, 5 by
 //                                        default (the ctest recordings), others
-//                                        for tools/eval-pointer-seeds.sh
+//                                        for tools/eval-pointer-seeds.sh. still:
+//                                        the head does not follow the targets
+//                                        (a user who cannot move it), gaze only
 //   pointer_scenario wiring DIR          calibration shown, saved, reloaded
 //   pointer_scenario run DIR head|gaze [calibration|pointing]
 //                                        run gazed on it and check the limits:
@@ -90,8 +93,9 @@ algo::CalibrationConfig calibration()
 	return c;
 }
 
-// One step of the script: look (eyes) at a screen fraction and point the head there.
-std::string move_to(const std::array<double, 2> &f, double hold)
+// One step of the script: look (eyes) at a screen fraction and point the
+// head there, or keep it still.
+std::string move_to(const std::array<double, 2> &f, double hold, bool still_head)
 {
 	const algo::ScreenGeometry s = screen();
 	const auto p = algo::screen_pixel_to_camera(s, f[0] * s.width_px, f[1] * s.height_px);
@@ -99,8 +103,9 @@ std::string move_to(const std::array<double, 2> &f, double hold)
 	std::snprintf(text, sizeof(text),
 		      "saccade x=%.1f y=%.1f z=%.1f dur=0.05\nhead yaw=%.2f pitch=%.2f dur=%.2f\n"
 		      "fixate dur=%.3f\n",
-		      p[0], p[1], p[2], kYawPerScreen * (f[0] - 0.5), kPitchPerScreen * (f[1] - 0.5),
-		      kHeadRamp, hold - 0.05 - kHeadRamp);
+		      p[0], p[1], p[2], still_head ? 0.0 : kYawPerScreen * (f[0] - 0.5),
+		      still_head ? 0.0 : kPitchPerScreen * (f[1] - 0.5), kHeadRamp,
+		      hold - 0.05 - kHeadRamp);
 	return text;
 }
 
@@ -116,7 +121,7 @@ int make_recording(const std::string &tool, const std::string &photo, const std:
 	return r.exit_code == 0 ? 0 : 1;
 }
 
-int make(const std::string &dir, int seed)
+int make(const std::string &dir, int seed, bool still_head)
 {
 	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
 	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool)) {
@@ -128,12 +133,14 @@ int make(const std::string &dir, int seed)
 			     std::to_string(seed) + "\n";
 	const algo::CalibrationConfig c = calibration();
 	for (int i = 0; i < kTargets; ++i)
-		script += move_to(algo::calibration_target(c, i), kSettle + kCollect);
+		script += move_to(algo::calibration_target(c, i), kSettle + kCollect, still_head);
 	for (int i = 0; i < kValidation; ++i)
-		script += move_to(algo::validation_target(c, i), kSettle + kCollect);
+		script += move_to(algo::validation_target(c, i), kSettle + kCollect, still_head);
 	for (const auto &t : kTests)
-		script += move_to(t, kTestHold);
-	if (make_recording(tool, kPhoto, script, dir + "/pointer") != 0)
+		script += move_to(t, kTestHold, still_head);
+	// The head pointer needs the head to move: no head recording for a still head.
+	std::filesystem::remove(dir + "/pointer.gzrec");
+	if (!still_head && make_recording(tool, kPhoto, script, dir + "/pointer") != 0)
 		return 1;
 	const std::string gaze_photo = std::string(GAZED_SHARED_DATA) + kGazePhoto;
 	std::filesystem::remove(dir + "/pointer-gaze.gzrec");
@@ -422,15 +429,15 @@ int wiring(const std::string &dir)
 int main(int argc, char **argv)
 {
 	const std::string mode = argc > 1 ? argv[1] : "";
-	if (mode == "make" && (argc == 3 || argc == 4))
-		return make(argv[2], argc == 4 ? std::atoi(argv[3]) : 5);
+	if (mode == "make" && (argc == 3 || argc == 4 || (argc == 5 && std::string(argv[4]) == "still")))
+		return make(argv[2], argc >= 4 ? std::atoi(argv[3]) : 5, argc == 5);
 	if (mode == "wiring" && argc == 3)
 		return wiring(argv[2]);
 	const std::string source = argc > 3 ? argv[3] : "", checks = argc > 4 ? argv[4] : "all";
 	if (mode == "run" && (argc == 4 || argc == 5) && (source == "head" || source == "gaze") &&
 	    (checks == "all" || checks == "calibration" || checks == "pointing"))
 		return run(argv[2], source, checks);
-	std::fprintf(stderr, "usage: pointer_scenario make DIR | wiring DIR | "
+	std::fprintf(stderr, "usage: pointer_scenario make DIR [SEED [still]] | wiring DIR | "
 			     "run DIR head|gaze [calibration|pointing]\n");
 	return 2;
 }

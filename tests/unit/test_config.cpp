@@ -191,6 +191,8 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_FLOAT_EQ(from_file.eyes.iris_closed_ratio, built_in.eyes.iris_closed_ratio);
 	EXPECT_FLOAT_EQ(from_file.eyes.iris_open_ratio, built_in.eyes.iris_open_ratio);
 	EXPECT_DOUBLE_EQ(from_file.eyes.eyeball_corner_anchor, built_in.eyes.eyeball_corner_anchor);
+	EXPECT_DOUBLE_EQ(from_file.eyes.gaze_edge_weight, built_in.eyes.gaze_edge_weight);
+	EXPECT_DOUBLE_EQ(built_in.eyes.gaze_edge_weight, gazed::algo::GazeTrackerConfig{}.w_edge);
 	const gazed::algo::EyeAspectConfig algo_defaults;
 	EXPECT_EQ(built_in.eyes.ear_fusion, algo_defaults.enabled);
 	EXPECT_FLOAT_EQ(built_in.eyes.ear_closed_ratio, algo_defaults.closed_ratio);
@@ -202,7 +204,7 @@ TEST(Config, EyeAspectKeys)
 	Config config;
 	ASSERT_TRUE(parse("[eyes]\near_fusion = false\near_closed_ratio = 0.6\n"
 			  "ear_baseline_frames = 120\niris_fusion = false\niris_closed_ratio = 0.55\n"
-			  "iris_open_ratio = 0.8\neyeball_corner_anchor = 0.25\n",
+			  "iris_open_ratio = 0.8\neyeball_corner_anchor = 0.25\ngaze_edge_weight = 6\n",
 			  config, error))
 		<< error;
 	EXPECT_FALSE(config.eyes.ear_fusion);
@@ -217,6 +219,7 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_FLOAT_EQ(stage.aspect.iris_closed_ratio, 0.55f);
 	EXPECT_FLOAT_EQ(stage.aspect.iris_open_ratio, 0.8f);
 	EXPECT_DOUBLE_EQ(stage.corner_anchor, 0.25);
+	EXPECT_DOUBLE_EQ(stage.gaze.w_edge, 6.0);
 
 	EXPECT_FALSE(parse("[eyes]\near_closed_ratio = 1.5\n", config, error));
 	EXPECT_NE(error.find("eyes.ear_closed_ratio"), std::string::npos) << error;
@@ -228,4 +231,6 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_NE(error.find("eyes.iris_open_ratio"), std::string::npos) << error;
 	EXPECT_FALSE(parse("[eyes]\neyeball_corner_anchor = 1.5\n", config, error));
 	EXPECT_NE(error.find("eyes.eyeball_corner_anchor"), std::string::npos) << error;
+	EXPECT_FALSE(parse("[eyes]\ngaze_edge_weight = -1\n", config, error));
+	EXPECT_NE(error.find("eyes.gaze_edge_weight"), std::string::npos) << error;
 }
