@@ -48,9 +48,9 @@ struct EyeObserverConfig {
 	// width) from the centre, and their gradient points away from it
 	// (cosine above edge_min_cosine). Not the silhouette height: the lids
 	// cut the silhouette, so at 640x480 a band of 0.6 of its height ended
-	// inside the limbus and kept under the 15 edge pixels the gaze
-	// tracker's edge term needs on 79 % of eye-frames (docs/EYE_PIPELINE.md,
-	// "Edges"; before this change).
+	// inside the limbus and kept fewer than the 15 edge pixels the gaze
+	// tracker's edge term needs on 1620 of the 1632 eye-frames of the gaze
+	// pointer's recording (docs/EYE_PIPELINE.md, "Edges in iris radii").
 	float edge_min_radii = 0.6f;
 	float edge_max_radii = 1.4f;
 	float edge_min_cosine = 0.0f;

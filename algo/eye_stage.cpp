@@ -216,6 +216,8 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 		r.observed_pupil_valid = obs[eye] && obs[eye]->valid && obs[eye]->pupil_valid;
 		if (r.observed_pupil_valid)
 			r.observed_pupil = obs[eye]->pupil;
+		if (obs[eye] && obs[eye]->valid)
+			r.iris_edges = obs[eye]->edge_count;
 		if (r.closed && config_.failure_handling)
 			continue;
 		measured[eye] = obs[eye] && gaze_[eye].update(*obs[eye], camera, eyeballs[eye],

@@ -54,6 +54,9 @@ struct EyeResult {
 	// fit), image px, before the gaze tracker; not held on failures.
 	bool observed_pupil_valid = false;
 	Point2f observed_pupil;
+	// Iris edge pixels Eq. 9 kept this frame; the gaze tracker's edge term
+	// needs GazeTrackerConfig::min_edge_points (15).
+	int iris_edges = 0;
 	std::array<double, 3> gaze{};          // unit vector, camera coordinates
 	double phi = 0.0;                      // rad, head frame (algo/eyeball.h)
 	double theta = 0.0;

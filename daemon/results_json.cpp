@@ -86,12 +86,12 @@ std::size_t format_result_line(const algo::FrameResult &r, char *out, std::size_
 				const algo::EyeResult &e = r.eyes[eye];
 				line.add("%s\"%s\":{\"open\":%.3f,\"closed\":%s,\"valid\":%s,"
 					 "\"held\":%s,\"outlier\":%s,\"forest_open\":%.3f,"
-					 "\"ear_ratio\":%.3f,\"iris_ratio\":%.3f",
+					 "\"ear_ratio\":%.3f,\"iris_ratio\":%.3f,\"iris_edges\":%d",
 					 eye ? "," : "", eye == algo::kEyeRight ? "right" : "left",
 					 finite(e.open), e.closed ? "true" : "false",
 					 e.valid ? "true" : "false", e.held ? "true" : "false",
 					 e.outlier ? "true" : "false", finite(e.forest_open),
-					 finite(e.ear_ratio), finite(e.iris_ratio));
+					 finite(e.ear_ratio), finite(e.iris_ratio), e.iris_edges);
 				if (e.observed_pupil_valid)
 					line.add(",\"observed_pupil\":[%.2f,%.2f]",
 						 finite(e.observed_pupil.x), finite(e.observed_pupil.y));

@@ -8,8 +8,10 @@ Usage: tools/gaze-recording-errors.py DIR
 Prints (docs/POINTER.md, "The gaze pointer's recording"):
 - the uncalibrated gaze's angle from the truth (the mean of the two eyes'),
   median and 90th percentile;
-- per eye, the median distance of the observed pupil (limbus fit) and of the
-  gaze's projected pupil from the true pupil, px;
+- per eye, the kept iris edge pixels (median, and on how many frames the
+  gaze tracker's edge term has its 15), and the median distance of the
+  observed pupil (limbus fit) and of the gaze's projected pupil from the
+  true pupil, px;
 - for each of the last six saccades (the test fixations): how far the head
   turns and the measured gaze (camera frame, both eyes, uncalibrated) moves
   from the 2nd to the 30th frame after the saccade's start, while the true
@@ -76,6 +78,13 @@ def main():
               'p90 %.2f (%d frames)' % (statistics.median(errors),
                                         errors[int(0.9 * (len(errors) - 1))], len(errors)))
 
+    for eye in ('right', 'left'):
+        edges = [r['eyes'][eye]['iris_edges'] for r in results
+                 if 'iris_edges' in r.get('eyes', {}).get(eye, {})]
+        if edges:
+            print('%s eye: kept iris edges median %d, at least 15 (the edge term) on %d of %d '
+                  'frames' % (eye, statistics.median_low(edges), sum(e >= 15 for e in edges),
+                              len(edges)))
     for eye in ('right', 'left'):
         obs, proj = [], []
         for r in results:

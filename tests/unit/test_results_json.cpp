@@ -68,6 +68,17 @@ TEST(ResultsJson, TrackedFrameHasTheDocumentedFields)
 	EXPECT_EQ(j["box"][2], 299);
 }
 
+TEST(ResultsJson, EyesCarryTheirKeptIrisEdges)
+{
+	FrameResult r = tracked_result();
+	r.eyes[gazed::algo::kEyeRight].observed = true;
+	r.eyes[gazed::algo::kEyeRight].iris_edges = 31;
+	r.eyes[gazed::algo::kEyeLeft].observed = true;
+	const nlohmann::json j = parse_line(r);
+	EXPECT_EQ(j["eyes"]["right"]["iris_edges"], 31);
+	EXPECT_EQ(j["eyes"]["left"]["iris_edges"], 0);
+}
+
 TEST(ResultsJson, NoFaceFrameHasNoLandmarksOrHead)
 {
 	FrameResult r;
