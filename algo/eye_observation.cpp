@@ -473,15 +473,15 @@ void EyeObserver::find_edges(EyeObservation &out) const
 	distance_transform(seeds, w, h, edge_distance);
 }
 
-// Coarse grid (steps of r0 / 4 over +-limbus_search r0, three radii), then a
-// fine one (r0 / 12, +-r0 / 4) around the best; gx_, gy_ hold the Canny
-// gradient of the bw x bh sub-image at (bx, by).
 float EyeObserver::expected_iris_radius_roi() const
 {
 	const auto &lm = preprocessor_.roi_landmarks();
 	return config_.limbus_radius_eye_widths * std::hypot(lm[3].x - lm[0].x, lm[3].y - lm[0].y);
 }
 
+// Coarse grid (steps of r0 / 4 over +-limbus_search r0, three radii), then a
+// fine one (r0 / 12, +-r0 / 4) around the best; gx_, gy_ hold the Canny
+// gradient of the bw x bh sub-image at (bx, by).
 void EyeObserver::fit_limbus(EyeObservation &out, int bx, int by, int bw, int bh,
 			     const std::uint8_t *allowed) const
 {
