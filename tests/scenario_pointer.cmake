@@ -30,7 +30,20 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   endforeach()
   # The gaze pointer's recording is of ../shared/data/pupils-dev/0040.jpg
   # (skipped where absent). Its calibration meets its limits; the test
-  # fixations miss theirs: the gaze's per-target error of about 3 degrees
+  # fixations miss theirs: the gaze's per-target error of about 2.4 degrees
   # RMS is not taken out by any calibration model tried (docs/POINTER.md).
-  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 82 px mean / 178 px max, jitter 29 px, lag 0.38 s, limits 60 / 100 / 8 px, 0.25 s")
+  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 74 px mean / 135 px max, jitter 31 px, lag 0.32 s, limits 60 / 100 / 8 px, 0.25 s")
+  # The same face with the head kept still (a user who cannot turn it) and
+  # [eyes] gaze_edge_weight = 6, as gazed.toml suggests for that user: the
+  # gaze calibration (docs/EYE_PIPELINE.md, "Edges in iris radii").
+  set(pointer_still_dir ${PROJECT_BINARY_DIR}/pointer_scenario_still)
+  add_test(NAME pointer_scenario_still_sequence
+    COMMAND pointer_scenario make ${pointer_still_dir} 5 still)
+  set_tests_properties(pointer_scenario_still_sequence PROPERTIES LABELS scenario
+    FIXTURES_SETUP pointer_still_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  add_test(NAME pointer_scenario_gaze_still_calibration
+    COMMAND pointer_scenario run ${pointer_still_dir} gaze calibration)
+  set_tests_properties(pointer_scenario_gaze_still_calibration PROPERTIES LABELS scenario
+    FIXTURES_REQUIRED pointer_still_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
+    ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=gaze_edge_weight = 6")
 endif()
