@@ -9,6 +9,7 @@
 # Extra lines for the run's [tracker] / [pointer] / [eyes] sections (to compare
 # settings): GAZED_SCENARIO_TRACKER_KEYS, GAZED_SCENARIO_POINTER_KEYS,
 # GAZED_SCENARIO_EYES_KEYS.
+# Each seed's recordings take about 500 MB of OUT_DIR (250 MB for a still head).
 # GAZED_POINTER_SOURCE=gaze runs the gaze pointer (its recording needs
 # ../shared/data); head by default. GAZED_POINTER_HEAD=still makes the gaze
 # recordings with a head that does not follow the targets (gaze only).
