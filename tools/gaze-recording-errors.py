@@ -40,6 +40,13 @@ def angles(v):
             math.degrees(math.asin(max(-1.0, min(1.0, v[1])))))
 
 
+def true_gaze(t):
+    """The truth's gaze of both eyes: the normalised sum of the two directions."""
+    c = [a + b for a, b in zip(t['right']['gaze'], t['left']['gaze'])]
+    n = math.sqrt(sum(v * v for v in c))
+    return [v / n for v in c]
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
@@ -60,11 +67,6 @@ def main():
     header, truth = truth[0], truth[1:]
     by_frame = {r['frame']: r for r in results}
     starts = [i for i, t in enumerate(truth) if 'saccade' in t.get('events', [])]
-
-    def true_gaze(t):
-        c = [a + b for a, b in zip(t['right']['gaze'], t['left']['gaze'])]
-        n = math.sqrt(sum(v * v for v in c))
-        return [v / n for v in c]
 
     errors = []
     for r in results:
@@ -156,11 +158,6 @@ def solve3(m, v):
 
 
 def fixations(truth, by_frame, starts):
-    def true_angles(t):
-        c = [a + b for a, b in zip(t['right']['gaze'], t['left']['gaze'])]
-        n = math.sqrt(sum(v * v for v in c))
-        return angles([v / n for v in c])
-
     fixes, held, total = [], 0, 0
     for k, s in enumerate(starts):
         end = starts[k + 1] if k + 1 < len(starts) else len(truth)
@@ -176,7 +173,7 @@ def fixations(truth, by_frame, starts):
                 held += 1
                 continue
             measured.append(angles(g['dir']))
-            true.append(true_angles(t))
+            true.append(angles(true_gaze(t)))
         if len(measured) >= 5:
             fixes.append((measured, [statistics.fmean(a[j] for a in true) for j in (0, 1)]))
     if len(fixes) < 4:
