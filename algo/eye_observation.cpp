@@ -445,15 +445,15 @@ void EyeObserver::find_edges(EyeObservation &out) const
 		std::copy_n(eroded, bw * bh, allowed);
 	}
 
+	const float r0 = expected_iris_radius_roi();
 	if (config_.limbus_fit)
-		fit_limbus(out, bx, by, bw, bh, allowed);
+		fit_limbus(out, bx, by, bw, bh, allowed, r0);
 
 	// Eq. 9: distance from the centre within [min, max] x the expected iris
 	// radius, gradient (dark iris to bright sclera) pointing away from it.
 	std::uint8_t *seeds = eroded;
 	std::fill_n(seeds, n, std::uint8_t(0));
 	const Point2f c = eye_image_to_roi(out, out.pupil_mean_shift);
-	const float r0 = expected_iris_radius_roi();
 	const float d_min = config_.edge_min_radii * r0, d_max = config_.edge_max_radii * r0;
 	for (int y = 0; y < bh; ++y) {
 		for (int x = 0; x < bw; ++x) {
@@ -481,12 +481,11 @@ float EyeObserver::expected_iris_radius_roi() const
 
 // Coarse grid (steps of r0 / 4 over +-limbus_search r0, three radii), then a
 // fine one (r0 / 12, +-r0 / 4) around the best; gx_, gy_ hold the Canny
-// gradient of the bw x bh sub-image at (bx, by).
+// gradient of the bw x bh sub-image at (bx, by); r0 the expected iris radius.
 void EyeObserver::fit_limbus(EyeObservation &out, int bx, int by, int bw, int bh,
-			     const std::uint8_t *allowed) const
+			     const std::uint8_t *allowed, float r0) const
 {
 	const LimbusArc &arc = kLimbusArc;
-	const float r0 = expected_iris_radius_roi();
 	if (!(r0 >= 1.5f))
 		return;
 	const Point2f start = eye_image_to_roi(out, out.pupil_mean_shift);

@@ -100,7 +100,7 @@ private:
 	// The expected iris radius in ROI px, from the eye's corner landmarks.
 	float expected_iris_radius_roi() const;
 	void fit_limbus(EyeObservation &out, int bx, int by, int bw, int bh,
-			const std::uint8_t *allowed) const;
+			const std::uint8_t *allowed, float r0) const;
 
 	const ForestModel *model_ = nullptr;
 	EyeObserverConfig config_;
