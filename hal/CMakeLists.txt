@@ -135,3 +135,22 @@ if(GAZED_WITH_GPIOD)
   target_compile_definitions(gazed_hal PUBLIC GAZED_WITH_GPIOD=1)
   target_link_libraries(gazed_hal PUBLIC PkgConfig::GPIOD)
 endif()
+
+# libcamera runs in gazed-libcamera-helper, one process per camera
+# (hal/libcamera/libcamera_process_camera.h): installed to LIBEXECDIR/gazed,
+# found there, beside the running program, or in this build tree.
+if(GAZED_WITH_LIBCAMERA)
+  # Only the in-process backend, compiled again here, so that gazed_hal
+  # can depend on the helper without a cycle.
+  add_executable(gazed-libcamera-helper libcamera/helper/gazed_libcamera_helper.cpp
+    libcamera/libcamera_camera.cpp libcamera/gray_convert.cpp)
+  target_include_directories(gazed-libcamera-helper PRIVATE ${PROJECT_SOURCE_DIR})
+  target_link_libraries(gazed-libcamera-helper PRIVATE PkgConfig::LIBCAMERA)
+  install(TARGETS gazed-libcamera-helper RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/gazed)
+  target_compile_definitions(gazed_hal PRIVATE
+    GAZED_BUILD_DIR="${PROJECT_BINARY_DIR}"
+    GAZED_LIBCAMERA_HELPER_BUILD="$<TARGET_FILE:gazed-libcamera-helper>"
+    GAZED_LIBCAMERA_HELPER_INSTALLED="${CMAKE_INSTALL_FULL_LIBEXECDIR}/gazed/gazed-libcamera-helper")
+  # Whoever links the backend runs the helper, so it is built with them.
+  add_dependencies(gazed_hal gazed-libcamera-helper)
+endif()

@@ -10,6 +10,7 @@
 #endif
 #if GAZED_WITH_LIBCAMERA
 #include "hal/libcamera/libcamera_camera.h"
+#include "hal/libcamera/libcamera_process_camera.h"
 #endif
 
 namespace gazed::hal {
@@ -91,7 +92,9 @@ std::unique_ptr<Camera> create_camera(std::string_view spec, std::string &error)
 		LibcameraOptions options;
 		if (!parse_libcamera_argument(argument, options, error))
 			return nullptr;
-		return std::make_unique<LibcameraCamera>(std::move(options));
+		// libcamera itself runs in a helper process: see
+		// libcamera_process_camera.h for why.
+		return std::make_unique<LibcameraProcessCamera>(std::string(argument));
 	}
 #endif
 

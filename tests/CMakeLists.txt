@@ -28,6 +28,18 @@ foreach(test_source ${GAZED_UNIT_TESTS})
   set_tests_properties(${test_name} PROPERTIES LABELS unit SKIP_RETURN_CODE ${GAZED_SKIP_CODE})
 endforeach()
 
+# In a cross build the libcamera backend's helper, which it exec()s, runs
+# through the emulator too: test_libcamera_errors names a wrapper that does.
+if(GAZED_TOOL_EMULATOR AND TARGET gazed-libcamera-helper AND TARGET test_libcamera_errors)
+  set(emulated_helper ${CMAKE_CURRENT_BINARY_DIR}/gazed-libcamera-helper-emulated)
+  file(GENERATE OUTPUT ${emulated_helper}
+    CONTENT "#!/bin/sh\nexec ${GAZED_TOOL_EMULATOR}$<TARGET_FILE:gazed-libcamera-helper> \"$@\"\n"
+    FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE
+                     WORLD_READ WORLD_EXECUTE)
+  set_tests_properties(test_libcamera_errors PROPERTIES
+    ENVIRONMENT "GAZED_LIBCAMERA_HELPER=${emulated_helper}")
+endif()
+
 # A test that shows a part not working yet (its limits are not met) is
 # registered but disabled: ctest lists it as "Not Run (Disabled)", never as
 # passed. -DGAZED_RUN_KNOWN_FAILING=ON runs them, e.g. to see their figures.

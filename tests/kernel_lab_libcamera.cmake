@@ -24,22 +24,21 @@ else()
   message(STATUS "gazed: libcamera backend OFF: kernel_lab_libcamera_vimc not registered")
 endif()
 
-# Unplug: vimc unbound while streaming. The removal is detected (Error within
-# about 0.5 s), but reopen() after it does NOT work with libcamera 0.0.3
-# (stopping the vanished camera aborts, destroying it terminates, keeping it
-# makes libcamera abort on a duplicated id when vimc is bound again), so this
-# test fails its libcamera-reopen check and is registered disabled: ctest
-# lists it as "Not Run (Disabled)"; run it with
-# tests/kernel-lab/run-kernel-lab.sh --udevd "gazed-libcamera-check --unplug" by hand.
+# Unplug: vimc unbound while streaming, then bound again, through the
+# backend (acquire() Error within about 0.5 s, reopen() false while it is
+# gone, frames again after) and through the real gazed (it goes on to its
+# frame count, one camera reopen). libcamera 0.0.3 cannot stop or free a
+# camera whose device vanished while streaming; that camera dies with its
+# gazed-libcamera-helper, and reopen() starts a new one.
 if(GAZED_WITH_LIBCAMERA)
   add_test(NAME kernel_lab_libcamera_unplug
     COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/kernel-lab/run-kernel-lab.sh
             --build-dir ${PROJECT_BINARY_DIR} --udevd
-            "$<TARGET_FILE:gazed-libcamera-check> --unplug")
+            "$<TARGET_FILE:gazed-libcamera-check> --unplug"
+            "${CMAKE_CURRENT_SOURCE_DIR}/kernel-lab/gazed_daemon_libcamera_check.sh $<TARGET_FILE:gazed> unplug")
   set_tests_properties(kernel_lab_libcamera_unplug PROPERTIES
     LABELS kernel-lab
     SKIP_RETURN_CODE ${GAZED_SKIP_CODE}
     TIMEOUT 1200
-    RESOURCE_LOCK gazed_kernel_lab
-    DISABLED TRUE)
+    RESOURCE_LOCK gazed_kernel_lab)
 endif()

@@ -226,6 +226,23 @@ bool list_libcamera_cameras(std::vector<std::string> &ids, std::string &error)
 	return true;
 }
 
+bool check_libcamera_config(const CameraConfig &config, const std::string &name,
+			    std::string &error)
+{
+	if (config.buffer_count < 1 || config.buffer_count > kLibcameraMaxBuffers)
+		error = name + ": buffer_count " + std::to_string(config.buffer_count) +
+			" is not in 1.." + std::to_string(kLibcameraMaxBuffers);
+	else if (config.width < 0 || config.height < 0 || (config.width == 0) != (config.height == 0))
+		error = name + ": requested size " + std::to_string(config.width) + "x" +
+			std::to_string(config.height) +
+			" is invalid (set both width and height, or neither)";
+	else if (!std::isfinite(config.fps) || config.fps < 0.0)
+		error = name + ": requested fps " + std::to_string(config.fps) + " is invalid";
+	else
+		return true;
+	return false;
+}
+
 LibcameraCamera::LibcameraCamera(LibcameraOptions options)
 	: options_(std::move(options))
 {
@@ -249,15 +266,9 @@ bool LibcameraCamera::configure(const CameraConfig &config)
 	last_error_.clear();
 	const std::string name =
 		"libcamera " + (options_.camera_id.empty() ? "(first camera)" : "'" + options_.camera_id + "'");
-	if (config.buffer_count < 1 || config.buffer_count > kMaxBuffers)
-		return fail(name + ": buffer_count " + std::to_string(config.buffer_count) +
-			    " is not in 1.." + std::to_string(kMaxBuffers));
-	if (config.width < 0 || config.height < 0 || (config.width == 0) != (config.height == 0))
-		return fail(name + ": requested size " + std::to_string(config.width) + "x" +
-			    std::to_string(config.height) +
-			    " is invalid (set both width and height, or neither)");
-	if (!std::isfinite(config.fps) || config.fps < 0.0)
-		return fail(name + ": requested fps " + std::to_string(config.fps) + " is invalid");
+	std::string error;
+	if (!check_libcamera_config(config, name, error))
+		return fail(error);
 	config_ = config;
 	if (!open_and_configure()) {
 		teardown();
@@ -606,8 +617,9 @@ bool LibcameraCamera::reopen()
 		// The old manager is kept alive (graveyard()), so libcamera would
 		// neither enumerate afresh nor allow a second manager.
 		return fail(error_label_ + ": libcamera 0.0.3 cannot let go of a camera whose "
-					   "device vanished while streaming (stopping it aborts); restart "
-					   "gazed to use the camera again");
+					   "device vanished while streaming (stopping it aborts); the "
+					   "process must end to use the camera again (gazed's "
+					   "gazed-libcamera-helper is replaced)");
 	}
 	const bool configured = configure(config);
 	resume_streaming_ = resume;

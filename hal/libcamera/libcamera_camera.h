@@ -1,4 +1,4 @@
-// The libcamera backend: cameras that only libcamera drives (media-controller
+// The libcamera backend's engine: cameras that only libcamera drives (media-controller
 // pipelines: a Raspberry Pi camera module, vimc, Rockchip ISP, ...) and any
 // other camera libcamera lists (UVC webcams too). Built against Debian 12's
 // libcamera-dev (the 0.0.3 C++ API) where pkg-config finds it
@@ -52,6 +52,11 @@
 // libcamera enumerate again and configures and starts the camera (same id,
 // or the first camera for "libcamera:") with the same config.
 //
+// gazed runs this class only inside gazed-libcamera-helper, through
+// LibcameraProcessCamera (libcamera_process_camera.h), which create_camera()
+// returns for "libcamera:" specs; killing that process is how a camera that
+// vanished while streaming is let go of.
+//
 // acquire() is for one thread; release() may come from another.
 #pragma once
 
@@ -91,6 +96,15 @@ struct LibcameraOptions {
 // for an unknown option or role.
 bool parse_libcamera_argument(std::string_view argument, LibcameraOptions &options,
 			      std::string &error);
+
+// Most frame buffers a libcamera stream may have here.
+constexpr int kLibcameraMaxBuffers = 16;
+
+// A CameraConfig the backend can take: buffer_count in 1..kLibcameraMaxBuffers,
+// width and height both set or both 0, fps finite and >= 0. False with error
+// (starting with name) set otherwise.
+bool check_libcamera_config(const CameraConfig &config, const std::string &name,
+			    std::string &error);
 
 // The ids of the cameras libcamera lists now (starts a camera manager if none
 // is running). False with error set when libcamera cannot start.
@@ -136,7 +150,7 @@ public:
 	std::uint64_t completion_timestamped() const { return completion_timestamped_; }
 
 private:
-	static constexpr int kMaxBuffers = 16;
+	static constexpr int kMaxBuffers = kLibcameraMaxBuffers;
 
 	struct MappedBuffer {
 		const std::uint8_t *plane0 = nullptr;  // first byte of the first plane

@@ -5,7 +5,8 @@
 # skip vimc's media-controller video nodes (plain V4L2 cannot stream them)
 # and take libcamera: (MODE auto). vimc's test pattern holds no face. One
 # mode a run: each gazed start loads the landmark model (~45 s under TCG).
-# Usage: gazed_daemon_libcamera_check.sh GAZED_BINARY libcamera|auto
+# MODE unplug: vimc unbound and bound again while gazed streams from it.
+# Usage: gazed_daemon_libcamera_check.sh GAZED_BINARY libcamera|auto|unplug
 set -u
 gazed=$1
 mode=${2:-libcamera}
@@ -36,6 +37,37 @@ if [ "$mode" = libcamera ]; then
 check_run gazed-libcamera
 took=$(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }')
 echo "PASS gazed-libcamera: $frames frames from vimc through gazed's libcamera backend in $took s, exit 0, t_ns increasing; $(grep -o 'camera libcamera:[^:]*: [0-9x]* at' "$out/log" | head -1); $(grep -o 'summary:.*' "$out/log")"
+rm -rf "$out"
+exit 0
+fi
+
+if [ "$mode" = unplug ]; then
+# vimc unbound while gazed streams from it, then bound again: gazed must
+# notice, reopen the camera (a new gazed-libcamera-helper) and go on to the
+# frame count it was asked for.
+frames=16
+vimc=/sys/bus/platform/drivers/vimc
+[ -e "$vimc/vimc.0" ] || fail gazed-unplug "no vimc.0 under $vimc"
+"$gazed" --config "$out/gazed.toml" --camera libcamera: --frames $frames \
+	--results "$out/results.jsonl" 2> "$out/log" &
+pid=$!
+for _ in $(seq 600); do
+	[ "$(wc -l < "$out/results.jsonl" 2>/dev/null || echo 0)" -ge 4 ] && break
+	kill -0 $pid 2>/dev/null || break
+	sleep 0.1
+done
+before=$(wc -l < "$out/results.jsonl" 2>/dev/null || echo 0)
+[ "$before" -ge 4 ] || { kill $pid; fail gazed-unplug "only $before results before the unplug"; }
+echo vimc.0 > "$vimc/unbind" || { kill $pid; fail gazed-unplug "cannot unbind vimc.0"; }
+sleep 2
+echo vimc.0 > "$vimc/bind" || { kill $pid; fail gazed-unplug "cannot bind vimc.0 again"; }
+for _ in $(seq 1200); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done
+if kill -0 $pid 2>/dev/null; then kill $pid; fail gazed-unplug "gazed still running 120 s after vimc.0 was bound again"; fi
+wait $pid || fail gazed-unplug "gazed exited $?"
+check_run gazed-unplug
+grep -q "camera libcamera: is back after" "$out/log" || fail gazed-unplug "the log does not say the camera is back"
+grep -q "summary:.* 1 camera reopens" "$out/log" || fail gazed-unplug "the summary does not count 1 camera reopen"
+echo "PASS gazed-unplug: $before results, vimc.0 unbound for 2 s and bound again, then the rest of the $frames frames; $(grep -o 'camera libcamera: is back after [0-9.]* s' "$out/log"); $(grep -o '[0-9]* camera reopens' "$out/log")"
 rm -rf "$out"
 exit 0
 fi

@@ -5,6 +5,9 @@
 //
 // Usage: gazed-libcamera-check [--spec libcamera:] [--frames N]
 //                              [--width W --height H] [--unplug]
+// Without --unplug: capture, stop() and start(), then the helper process that
+// runs libcamera killed (acquire() must report Error naming the signal) and
+// reopen() bringing frames back from a new one.
 // --unplug: unbinds vimc.0 from its driver while streaming (acquire() must
 // report Error), checks that reopen() fails while it is gone, binds it again
 // and checks that reopen() brings frames back.
@@ -18,16 +21,19 @@
 #include <string>
 #include <vector>
 
+#include <signal.h>
 #include <unistd.h>
 
 #include "hal/camera.h"
 #include "hal/libcamera/libcamera_camera.h"
+#include "hal/libcamera/libcamera_process_camera.h"
+#include "tests/support/alloc_counter.h"
 
 namespace {
 
 using gazed::hal::CaptureStatus;
 using gazed::hal::FrameView;
-using gazed::hal::LibcameraCamera;
+using gazed::hal::LibcameraProcessCamera;
 
 int failures = 0;
 
@@ -75,6 +81,7 @@ struct Capture {
 	int min_pixel = 255;
 	int max_pixel = 0;
 	std::uint64_t last_sequence = 0;
+	std::uint64_t allocations = 0;  // by acquire() and release(), on this thread
 };
 
 // Captures frames frames, checking each: size, increasing t_ns on
@@ -87,7 +94,12 @@ Capture capture(gazed::hal::Camera &camera, int frames, int width, int height)
 	std::int64_t first_t = 0;
 	for (int attempt = 0; result.frames < frames && attempt < frames * 4; attempt++) {
 		FrameView frame;
-		const CaptureStatus status = camera.acquire(frame, 10000);
+		CaptureStatus status;
+		{
+			gazed::test::AllocationScope counting;
+			status = camera.acquire(frame, 10000);
+			result.allocations += counting.count();
+		}
 		if (status == CaptureStatus::Skipped) {
 			result.skipped++;
 			continue;
@@ -125,7 +137,11 @@ Capture capture(gazed::hal::Camera &camera, int frames, int width, int height)
 			first_t = frame.t_ns;
 		last_t = frame.t_ns;
 		last_sequence = frame.sequence;
-		camera.release(frame);
+		{
+			gazed::test::AllocationScope counting;
+			camera.release(frame);
+			result.allocations += counting.count();
+		}
 		result.frames++;
 		if (problem[0]) {
 			result.problem = problem;
@@ -205,7 +221,7 @@ int main(int argc, char **argv)
 		report(false, "libcamera-configure", camera->last_error());
 		return 1;
 	}
-	auto *libcamera = dynamic_cast<LibcameraCamera *>(camera.get());
+	auto *libcamera = dynamic_cast<LibcameraProcessCamera *>(camera.get());
 	report(libcamera != nullptr && camera->width() == width && camera->height() == height,
 	       "libcamera-configure",
 	       camera->describe() + ", " + std::to_string(libcamera ? libcamera->buffer_count() : 0) +
@@ -233,6 +249,19 @@ int main(int argc, char **argv)
 		report(first.max_pixel - first.min_pixel >= 32, "libcamera-image",
 		       "pixel values " + std::to_string(first.min_pixel) + ".." +
 			       std::to_string(first.max_pixel) + " (a test pattern, not a constant)");
+		std::uint64_t seen = 0;
+		{
+			// The counter sees an allocation at all.
+			gazed::test::AllocationScope counting;
+			void *block = std::malloc(64);
+			asm volatile("" : : "g"(block) : "memory");
+			std::free(block);
+			seen = counting.count();
+		}
+		report(first.allocations == 0 && seen > 0, "libcamera-no-allocation",
+		       std::to_string(first.allocations) + " heap allocations in acquire() and "
+		       "release() over " + std::to_string(first.frames) + " frames (the counter "
+		       "saw " + std::to_string(seen) + " of 1 test allocation)");
 		report(libcamera->driver_timestamped() > 0, "libcamera-timestamps",
 		       std::to_string(libcamera->driver_timestamped()) +
 			       " frames stamped by libcamera's metadata (SensorTimestamp or the "
@@ -248,6 +277,37 @@ int main(int argc, char **argv)
 				  : (second.problem.empty()
 					     ? std::to_string(second.frames) + " frames after stop() and start()"
 					     : second.problem));
+
+		// The helper process dies mid-stream (as when libcamera aborts in
+		// it): acquire() says how, and reopen() starts a new one.
+		const pid_t helper = libcamera->helper_pid();
+		const bool killed = restarted && helper > 0 && ::kill(helper, SIGKILL) == 0;
+		CaptureStatus status = CaptureStatus::Ok;
+		for (int i = 0; killed && i < 40 && status != CaptureStatus::Error; i++) {
+			FrameView frame;
+			status = camera->acquire(frame, 250);
+			if (status == CaptureStatus::Ok)
+				camera->release(frame);
+		}
+		report(killed && status == CaptureStatus::Error &&
+			       camera->last_error().find("killed by signal 9") != std::string::npos,
+		       "libcamera-helper-killed",
+		       !killed ? "no helper to kill (pid " + std::to_string(helper) + ")"
+			       : std::string("acquire() after SIGKILL to helper pid ") +
+					 std::to_string(helper) + ": " + status_name(status) + " (" +
+					 camera->last_error() + ")");
+		const std::int64_t reopen_start = monotonic_ns();
+		const bool reopened = killed && camera->reopen();
+		Capture third = reopened ? capture(*camera, 5, width, height) : Capture{};
+		report(reopened && third.problem.empty() && libcamera->helper_pid() != helper,
+		       "libcamera-helper-reopen",
+		       !reopened ? camera->last_error()
+				 : (third.problem.empty()
+					    ? std::to_string(third.frames) + " frames from a new helper (pid " +
+						      std::to_string(libcamera->helper_pid()) + ") after " +
+						      std::to_string((monotonic_ns() - reopen_start) / 1000000) +
+						      " ms"
+					    : third.problem));
 		camera->stop();
 	} else {
 		const char *driver = "/sys/bus/platform/drivers/vimc";

@@ -1,18 +1,25 @@
 // The libcamera backend on a machine without a camera (the build host): spec
-// parsing, and configure() errors that name what is missing. Capture itself
-// is tested against vimc in the kernel lab (kernel_lab_libcamera_vimc).
+// parsing, and configure() errors that name what is missing, through the
+// real gazed-libcamera-helper process. Capture, a killed helper and an
+// unplug are tested against vimc in the kernel lab
+// (kernel_lab_libcamera_vimc, kernel_lab_libcamera_unplug).
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "hal/camera.h"
 
 #if GAZED_WITH_LIBCAMERA
 #include "hal/libcamera/libcamera_camera.h"
+#include "hal/libcamera/libcamera_process_camera.h"
 #endif
 
 namespace {
@@ -125,8 +132,25 @@ TEST(LibcameraErrors, BadConfigIsNamedBeforeLibcameraIsAsked)
 		<< camera->last_error();
 }
 
-// libcamera aborts the process on a second CameraManager: instances share one.
-TEST(LibcameraErrors, TwoInstancesShareTheCameraManager)
+// libcamera aborts the process on a second CameraManager: in-process
+// instances (what the helper runs) share one.
+TEST(LibcameraErrors, TwoInProcessInstancesShareTheCameraManager)
+{
+	std::string error;
+	auto first = std::make_unique<gazed::hal::LibcameraCamera>(LibcameraOptions{});
+	auto second = std::make_unique<gazed::hal::LibcameraCamera>(LibcameraOptions{});
+	std::vector<std::string> ids;
+	ASSERT_TRUE(gazed::hal::list_libcamera_cameras(ids, error)) << error;
+	const bool expect_ok = !ids.empty();
+	EXPECT_EQ(first->configure(CameraConfig{}), expect_ok) << first->last_error();
+	EXPECT_EQ(second->configure(CameraConfig{}), false);  // first holds it, or none
+	first.reset();
+	EXPECT_EQ(second->reopen(), expect_ok) << second->last_error();
+}
+
+// Each "libcamera:" camera runs its own helper; the second cannot have the
+// camera the first holds (or there is none).
+TEST(LibcameraErrors, TwoCamerasRunTwoHelpers)
 {
 	std::string error;
 	std::unique_ptr<gazed::hal::Camera> first = create_camera("libcamera:", error);
@@ -137,9 +161,105 @@ TEST(LibcameraErrors, TwoInstancesShareTheCameraManager)
 	ASSERT_TRUE(gazed::hal::list_libcamera_cameras(ids, error)) << error;
 	const bool expect_ok = !ids.empty();
 	EXPECT_EQ(first->configure(CameraConfig{}), expect_ok) << first->last_error();
-	EXPECT_EQ(second->configure(CameraConfig{}), false);  // first holds it, or none
+	EXPECT_FALSE(second->configure(CameraConfig{}));
+	auto *process = dynamic_cast<gazed::hal::LibcameraProcessCamera *>(second.get());
+	ASSERT_NE(process, nullptr);
+	EXPECT_EQ(process->helpers_started(), 1);
+	EXPECT_EQ(process->helper_pid(), 0);  // it exited after saying why
 	first.reset();
 	EXPECT_EQ(second->reopen(), expect_ok) << second->last_error();
+	EXPECT_EQ(process->helpers_started(), 2);
+}
+
+// GAZED_LIBCAMERA_HELPER set (empty: unset) for one test. ctest sets it in a
+// cross build, to a wrapper that runs the helper through the emulator.
+struct HelperOverride {
+	explicit HelperOverride(const std::string &path)
+	{
+		if (const char *before = std::getenv("GAZED_LIBCAMERA_HELPER"))
+			saved = before;
+		if (path.empty())
+			::unsetenv("GAZED_LIBCAMERA_HELPER");
+		else
+			::setenv("GAZED_LIBCAMERA_HELPER", path.c_str(), 1);
+	}
+	~HelperOverride()
+	{
+		if (saved.empty())
+			::unsetenv("GAZED_LIBCAMERA_HELPER");
+		else
+			::setenv("GAZED_LIBCAMERA_HELPER", saved.c_str(), 1);
+	}
+	std::string saved;
+};
+
+// Run from the build tree, the backend finds the build tree's helper.
+TEST(LibcameraErrors, HelperIsFoundInTheBuildTree)
+{
+	HelperOverride helper("");
+	std::string error;
+	const std::string path = gazed::hal::LibcameraProcessCamera::helper_path(error);
+	ASSERT_FALSE(path.empty()) << error;
+	EXPECT_EQ(path, GAZED_BINARY_DIR "/hal/gazed-libcamera-helper");
+	EXPECT_EQ(::access(path.c_str(), X_OK), 0) << path;
+}
+
+TEST(LibcameraErrors, MissingHelperIsNamed)
+{
+	HelperOverride helper("/nonexistent/gazed-libcamera-helper");
+	std::string error;
+	std::unique_ptr<gazed::hal::Camera> camera = create_camera("libcamera:", error);
+	ASSERT_NE(camera, nullptr) << error;
+	EXPECT_FALSE(camera->configure(CameraConfig{}));
+	EXPECT_NE(camera->last_error().find("GAZED_LIBCAMERA_HELPER='/nonexistent/"
+					    "gazed-libcamera-helper' is not an executable file"),
+		  std::string::npos)
+		<< camera->last_error();
+	EXPECT_FALSE(camera->reopen());
+}
+
+// A helper that ends without answering: how it ended is in the error.
+TEST(LibcameraErrors, HelperThatDiesIsNamed)
+{
+	const std::string script = ::testing::TempDir() + "gazed-helper-dies.sh";
+	{
+		std::ofstream out(script);
+		out << "#!/bin/sh\nkill -9 $$\n";
+	}
+	ASSERT_EQ(::chmod(script.c_str(), 0755), 0);
+	HelperOverride helper(script);
+	std::string error;
+	std::unique_ptr<gazed::hal::Camera> camera = create_camera("libcamera:", error);
+	ASSERT_NE(camera, nullptr) << error;
+	EXPECT_FALSE(camera->configure(CameraConfig{}));
+	EXPECT_NE(camera->last_error().find("gazed-libcamera-helper was killed by signal 9"),
+		  std::string::npos)
+		<< camera->last_error();
+	EXPECT_FALSE(camera->start());
+	::unlink(script.c_str());
+}
+
+// A helper of another build (another protocol) is refused, saying so.
+TEST(LibcameraErrors, HelperOfAnotherProtocolIsRefused)
+{
+	const std::string script = ::testing::TempDir() + "gazed-helper-old.sh";
+	{
+		std::ofstream out(script);
+		// Speaks nothing: writes a short packet on its socket and waits.
+		out << "#!/bin/sh\nprintf 'old' >&3\nsleep 5\n";
+	}
+	ASSERT_EQ(::chmod(script.c_str(), 0755), 0);
+	HelperOverride helper(script);
+	std::string error;
+	std::unique_ptr<gazed::hal::Camera> camera = create_camera("libcamera:", error);
+	ASSERT_NE(camera, nullptr) << error;
+	EXPECT_FALSE(camera->configure(CameraConfig{}));
+	EXPECT_NE(camera->last_error().find("a helper from another build?"), std::string::npos)
+		<< camera->last_error();
+	auto *process = dynamic_cast<gazed::hal::LibcameraProcessCamera *>(camera.get());
+	ASSERT_NE(process, nullptr);
+	EXPECT_EQ(process->helper_pid(), 0);  // killed, not left behind
+	::unlink(script.c_str());
 }
 
 #else
