@@ -82,6 +82,16 @@ struct Capture {
 	int max_pixel = 0;
 	std::uint64_t last_sequence = 0;
 	std::uint64_t allocations = 0;  // by acquire() and release(), on this thread
+	// From each frame's t_ns to acquire() returning it, ms (the first 64).
+	double latency_ms[64] = {};
+	int latencies = 0;
+	double median_latency_ms() const
+	{
+		double sorted[64];
+		std::copy(latency_ms, latency_ms + latencies, sorted);
+		std::sort(sorted, sorted + latencies);
+		return latencies ? sorted[latencies / 2] : 0.0;
+	}
 };
 
 // Captures frames frames, checking each: size, increasing t_ns on
@@ -114,6 +124,8 @@ Capture capture(gazed::hal::Camera &camera, int frames, int width, int height)
 			return result;
 		}
 		const std::int64_t now = monotonic_ns();
+		if (result.latencies < 64)
+			result.latency_ms[result.latencies++] = (now - frame.t_ns) / 1e6;
 		char problem[256] = "";
 		if (frame.width != width || frame.height != height || frame.stride != width)
 			std::snprintf(problem, sizeof problem, "frame %d is %dx%d stride %d, want %dx%d",
@@ -309,6 +321,28 @@ int main(int argc, char **argv)
 						      " ms"
 					    : third.problem));
 		camera->stop();
+
+		// What the helper costs: the same capture with libcamera in this
+		// process (LibcameraCamera, what the helper runs), one after the
+		// other on the same camera.
+		camera.reset();
+		gazed::hal::LibcameraCamera in_process{ gazed::hal::LibcameraOptions{} };
+		const bool direct = in_process.configure(config) && in_process.start();
+		Capture fourth = direct ? capture(in_process, frames, width, height) : Capture{};
+		in_process.stop();
+		char cost[320];
+		std::snprintf(cost, sizeof cost,
+			      "from the frame's timestamp to acquire() returning it, median of %d "
+			      "frames: %.2f ms through gazed-libcamera-helper, %.2f ms with libcamera "
+			      "in this process (%.2fx); %.1f and %.1f fps",
+			      first.latencies, first.median_latency_ms(), fourth.median_latency_ms(),
+			      fourth.median_latency_ms() > 0
+				      ? first.median_latency_ms() / fourth.median_latency_ms()
+				      : 0.0,
+			      first.fps, fourth.fps);
+		report(direct && fourth.problem.empty(), "libcamera-helper-cost",
+		       !direct ? in_process.last_error()
+			       : (fourth.problem.empty() ? cost : fourth.problem));
 	} else {
 		const char *driver = "/sys/bus/platform/drivers/vimc";
 		const std::string unbind = std::string(driver) + "/unbind";
