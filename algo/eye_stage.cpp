@@ -72,6 +72,7 @@ bool EyeStage::configure_core(const EyeStageConfig &config, const BinocularPrior
 		g.configure(config.gaze);
 	calibrator_.configure(config.calibration);
 	outliers_ = 0;
+	vertical_disparity_ = 0.0;
 	configured_ = true;
 	return true;
 }
@@ -108,9 +109,10 @@ void EyeStage::reset()
 {
 	for (GazeTracker &g : gaze_)
 		g.reset();
-	// The baseline is this person's: the next face may be someone else.
+	// The baselines are this person's: the next face may be someone else.
 	for (EyeOpennessFusion &f : fusion_)
 		f.reset();
+	vertical_disparity_ = 0.0;
 }
 
 void EyeStage::reset_calibration()
@@ -228,10 +230,18 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 	// pair, else both.
 	std::array<bool, 2> outlier{ false, false };
 	if (config_.failure_handling && prior_ && measured[0] && measured[1]) {
-		const auto state = [&](double pl, double tl, double pr, double tr) {
-			return BinocularState{ pl, tl, pr, tr };
-		};
 		const GazeEstimate &right = estimate[kEyeRight], &left = estimate[kEyeLeft];
+		double half_disparity = 0.0;
+		if (config_.disparity_frames > 0) {
+			// From 0, so that a first frame or a single image is tested
+			// as the paper tests it.
+			vertical_disparity_ += (left.theta - right.theta - vertical_disparity_) /
+					       config_.disparity_frames;
+			half_disparity = 0.5 * vertical_disparity_;
+		}
+		const auto state = [&](double pl, double tl, double pr, double tr) {
+			return BinocularState{ pl, tl - half_disparity, pr, tr + half_disparity };
+		};
 		if (prior_->is_outlier(state(left.phi, left.theta, right.phi, right.theta),
 				       config_.outlier_rad)) {
 			++outliers_;

@@ -64,6 +64,14 @@ struct EyeStageConfig {
 	float closed_threshold = 0.5f;  // P(open) below this: closed
 	EyeAspectConfig aspect;         // the forest fused with the eyelid geometry
 	double outlier_rad = kDefaultBinocularOutlierRad;
+	// The two-eye test compares the eyes after taking out a steady vertical
+	// disparity: a running mean of theta_left - theta_right with this time
+	// constant in frames, from 0 (0: none, the paper's test). The vergence model has
+	// both eyes at the same height, but each eyeball's placement and each
+	// eye's lids give it a steady vertical bias of its own (about 6 degrees
+	// between the eyes with GazeCentre::LimbusHeight on the pointer's
+	// recordings), which held whole calibration targets.
+	int disparity_frames = 0;
 	bool failure_handling = true;   // hold on closed eyes and two-eye outliers
 	bool calibrate = true;          // false: population iris radius throughout
 	// Our addition (docs/EYE_PIPELINE.md, "The corner-anchored eyeball"):
@@ -149,6 +157,7 @@ private:
 	StageClock *clock_ = nullptr;
 	std::int64_t last_ns_ = 0;
 	std::uint64_t outliers_ = 0;
+	double vertical_disparity_ = 0.0;  // rad, see EyeStageConfig::disparity_frames
 };
 
 } // namespace gazed::algo

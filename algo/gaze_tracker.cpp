@@ -105,7 +105,8 @@ GazeEnergies GazeTracker::energies(const EyeObservation &obs, const CameraIntrin
 	const double r_px = std::max(0.25, config_.energy_unit * eyeball.iris_radius_mm *
 						      camera.focal_px / iris.z);
 	if (obs.pupil_valid) {
-		const double dx = pupil.x - obs.pupil_mean_shift.x, dy = pupil.y - obs.pupil_mean_shift.y;
+		const Point2f centre = observed_iris_centre(obs, config_.centre);
+		const double dx = pupil.x - centre.x, dy = pupil.y - centre.y;
 		e.centre = (dx * dx + dy * dy) / (r_px * r_px);
 	}
 
@@ -173,7 +174,8 @@ bool GazeTracker::update(const EyeObservation &obs, const CameraIntrinsics &came
 	// term only, no centre) the previous state or straight ahead.
 	double phi_c = has_state_ ? phi_ : 0.0, theta_c = has_state_ ? theta_ : 0.0;
 	if (obs.pupil_valid &&
-	    !back_project_iris_centre(camera, eyeball, obs.pupil_mean_shift, phi_c, theta_c))
+	    !back_project_iris_centre(camera, eyeball, observed_iris_centre(obs, config_.centre), phi_c,
+				      theta_c))
 		return false;
 	out.observed_phi = phi_c;
 	out.observed_theta = theta_c;

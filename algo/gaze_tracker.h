@@ -64,6 +64,24 @@ namespace gazed::algo {
 inline constexpr int kMaxGazeSamples = 512;
 inline constexpr int kIrisContourPoints = 16;
 
+// Where E_cen's observed iris centre comes from.
+enum class GazeCentre : std::uint8_t {
+	MeanShift,     // the mean-shift centre (Eq. 8), the paper's
+	// The mean-shift centre's x with the limbus fit's y where the fit
+	// succeeded (EyeObservation::pupil). The lids cut the classifier's
+	// silhouette, so the mean shift moves about a third as far as the pupil
+	// vertically; the limbus fit follows the pupil's height (docs/
+	// EYE_PIPELINE.md, "The limbus fit's height").
+	LimbusHeight,
+};
+
+inline Point2f observed_iris_centre(const EyeObservation &obs, GazeCentre centre)
+{
+	if (centre == GazeCentre::LimbusHeight)
+		return { obs.pupil_mean_shift.x, obs.pupil.y };
+	return obs.pupil_mean_shift;
+}
+
 struct GazeTrackerConfig {
 	int samples = 200;
 	double sample_sd = 0.2;          // rad, round 1
@@ -75,6 +93,7 @@ struct GazeTrackerConfig {
 	// Length unit of E_cen and E_edge as a fraction of the projected iris
 	// radius (see above; chosen by measurement).
 	double energy_unit = 0.25;
+	GazeCentre centre = GazeCentre::MeanShift;
 	double dynamic_sigma = 0.1;      // rad
 	double dynamic_threshold = 8.0 * 3.14159265358979323846 / 180.0;   // rad
 	// For ablations (gazed-eval pupils / synthetic): each term can be off.

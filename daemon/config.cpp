@@ -318,6 +318,18 @@ const std::vector<Key> &keys()
 		{ "eyes", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.eyes.calibration_frames = int(v); }) },
 		{ "eyes", "eyeball_corner_anchor", number(0.0, 1.0, [](Config &c, double v) { c.eyes.eyeball_corner_anchor = v; }) },
 		{ "eyes", "gaze_edge_weight", number(0.0, 20.0, [](Config &c, double v) { c.eyes.gaze_edge_weight = v; }) },
+		{ "eyes", "gaze_centre", string([](Config &c, const std::string &v, std::string &why) {
+			  if (v == "mean_shift")
+				  c.eyes.gaze_centre = algo::GazeCentre::MeanShift;
+			  else if (v == "limbus_height")
+				  c.eyes.gaze_centre = algo::GazeCentre::LimbusHeight;
+			  else {
+				  why = "must be \"mean_shift\" or \"limbus_height\", not \"" + v + "\"";
+				  return false;
+			  }
+			  return true;
+		  }) },
+		{ "eyes", "two_eye_disparity_frames", integer(0, 10000, [](Config &c, std::int64_t v) { c.eyes.two_eye_disparity_frames = int(v); }) },
 
 		// [screen]: algo/screen_geometry.h
 		{ "screen", "width_mm", number(10.0, 10000.0, [](Config &c, double v) { c.screen.width_mm = v; }) },

@@ -64,6 +64,8 @@ algo::EyeStageConfig eye_stage_config(const EyesConfig &config, const EyeModels 
 	out.calibration.frames = config.calibration_frames;
 	out.corner_anchor = config.eyeball_corner_anchor;
 	out.gaze.w_edge = config.gaze_edge_weight;
+	out.gaze.centre = config.gaze_centre;
+	out.disparity_frames = config.two_eye_disparity_frames;
 	return out;
 }
 

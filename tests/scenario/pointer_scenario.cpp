@@ -13,12 +13,13 @@
 //                                        the head does not follow the targets
 //                                        (a user who cannot move it), gaze only
 //   pointer_scenario wiring DIR          calibration shown, saved, reloaded
-//   pointer_scenario run DIR head|gaze [calibration|pointing]
+//   pointer_scenario run DIR head|gaze [calibration|pointing|fixations]
 //                                        run gazed on it and check the limits:
 //                                        the calibration's (it completed, its
 //                                        validation error), the pointing's
 //                                        (test fixation error, jitter, lag),
-//                                        or both (the default)
+//                                        the test fixations' error alone, or
+//                                        the first two (the default)
 //
 // Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
 // model). Every figure is printed. For experiments, GAZED_SCENARIO_TRACKER_KEYS,
@@ -318,22 +319,27 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 	// on a fixation (jitter) and arrives within a few frames of the target
 	// (lag: the filter and the 30 fps pipeline, not the user's head ramp).
 	// Every figure is printed; the exit code is the checks asked for.
-	const bool calibration = checks != "pointing", pointing = checks != "calibration";
+	const bool calibration = checks == "all" || checks == "calibration";
+	const bool pointing = checks == "all" || checks == "pointing";
 	int failed[2] = { 0, 0 };
 	failed[0] += check(uncalibrated == 0, "test samples without the calibration", uncalibrated, 0, "");
 	failed[0] += check(fit.validation_deg <= 2.0, "calibration validation error (deg)",
 			   fit.validation_deg, 2.0, "deg");
 	failed[0] += check(fit.validation_px <= 75.0, "calibration validation error (px)",
 			   fit.validation_px, 75.0, "px");
-	failed[1] += check(err_sum / fixations <= 60.0, "test fixation error, mean",
-			   err_sum / fixations, 60.0, "px");
-	failed[1] += check(err_max <= 100.0, "test fixation error, max", err_max, 100.0, "px");
+	int fixations_failed = check(err_sum / fixations <= 60.0, "test fixation error, mean",
+				     err_sum / fixations, 60.0, "px");
+	fixations_failed += check(err_max <= 100.0, "test fixation error, max", err_max, 100.0, "px");
+	failed[1] += fixations_failed;
 	failed[1] += check(jitter <= 8.0, "pointer jitter during fixations (RMS)", jitter, 8.0, "px");
 	failed[1] += check(lag_max <= 0.25, "lag after a target change, max (s)", lag_max, 0.25, "s");
 	std::printf("lag mean %.0f ms (to within %.0f px of the fixation's mean)\n",
 		    lag_sum / fixations * 1000.0, kNear);
 	std::printf("checked: %s\n", checks.c_str());
-	return (calibration && failed[0]) || (pointing && failed[1]) ? 1 : 0;
+	return (calibration && failed[0]) || (pointing && failed[1]) ||
+			       (checks == "fixations" && fixations_failed)
+		       ? 1
+		       : 0;
 }
 
 // The daemon's wiring, whatever the pipeline's accuracy: with
@@ -435,9 +441,10 @@ int main(int argc, char **argv)
 		return wiring(argv[2]);
 	const std::string source = argc > 3 ? argv[3] : "", checks = argc > 4 ? argv[4] : "all";
 	if (mode == "run" && (argc == 4 || argc == 5) && (source == "head" || source == "gaze") &&
-	    (checks == "all" || checks == "calibration" || checks == "pointing"))
+	    (checks == "all" || checks == "calibration" || checks == "pointing" ||
+	     checks == "fixations"))
 		return run(argv[2], source, checks);
 	std::fprintf(stderr, "usage: pointer_scenario make DIR [SEED [still]] | wiring DIR | "
-			     "run DIR head|gaze [calibration|pointing]\n");
+			     "run DIR head|gaze [calibration|pointing|fixations]\n");
 	return 2;
 }

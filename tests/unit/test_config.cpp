@@ -193,6 +193,11 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_DOUBLE_EQ(from_file.eyes.eyeball_corner_anchor, built_in.eyes.eyeball_corner_anchor);
 	EXPECT_DOUBLE_EQ(from_file.eyes.gaze_edge_weight, built_in.eyes.gaze_edge_weight);
 	EXPECT_DOUBLE_EQ(built_in.eyes.gaze_edge_weight, gazed::algo::GazeTrackerConfig{}.w_edge);
+	EXPECT_EQ(from_file.eyes.gaze_centre, built_in.eyes.gaze_centre);
+	EXPECT_EQ(built_in.eyes.gaze_centre, gazed::algo::GazeTrackerConfig{}.centre);
+	EXPECT_EQ(from_file.eyes.two_eye_disparity_frames, built_in.eyes.two_eye_disparity_frames);
+	EXPECT_EQ(built_in.eyes.two_eye_disparity_frames,
+		  gazed::algo::EyeStageConfig{}.disparity_frames);
 	const gazed::algo::EyeAspectConfig algo_defaults;
 	EXPECT_EQ(built_in.eyes.ear_fusion, algo_defaults.enabled);
 	EXPECT_FLOAT_EQ(built_in.eyes.ear_closed_ratio, algo_defaults.closed_ratio);
@@ -204,7 +209,8 @@ TEST(Config, EyeAspectKeys)
 	Config config;
 	ASSERT_TRUE(parse("[eyes]\near_fusion = false\near_closed_ratio = 0.6\n"
 			  "ear_baseline_frames = 120\niris_fusion = false\niris_closed_ratio = 0.55\n"
-			  "iris_open_ratio = 0.8\neyeball_corner_anchor = 0.25\ngaze_edge_weight = 6\n",
+			  "iris_open_ratio = 0.8\neyeball_corner_anchor = 0.25\ngaze_edge_weight = 6\n"
+			  "gaze_centre = \"limbus_height\"\ntwo_eye_disparity_frames = 50\n",
 			  config, error))
 		<< error;
 	EXPECT_FALSE(config.eyes.ear_fusion);
@@ -220,6 +226,8 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_FLOAT_EQ(stage.aspect.iris_open_ratio, 0.8f);
 	EXPECT_DOUBLE_EQ(stage.corner_anchor, 0.25);
 	EXPECT_DOUBLE_EQ(stage.gaze.w_edge, 6.0);
+	EXPECT_EQ(stage.gaze.centre, gazed::algo::GazeCentre::LimbusHeight);
+	EXPECT_EQ(stage.disparity_frames, 50);
 
 	EXPECT_FALSE(parse("[eyes]\near_closed_ratio = 1.5\n", config, error));
 	EXPECT_NE(error.find("eyes.ear_closed_ratio"), std::string::npos) << error;
@@ -233,4 +241,9 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_NE(error.find("eyes.eyeball_corner_anchor"), std::string::npos) << error;
 	EXPECT_FALSE(parse("[eyes]\ngaze_edge_weight = -1\n", config, error));
 	EXPECT_NE(error.find("eyes.gaze_edge_weight"), std::string::npos) << error;
+	EXPECT_FALSE(parse("[eyes]\ngaze_centre = \"limbus\"\n", config, error));
+	EXPECT_NE(error.find("eyes.gaze_centre"), std::string::npos) << error;
+	EXPECT_NE(error.find("\"mean_shift\" or \"limbus_height\""), std::string::npos) << error;
+	EXPECT_FALSE(parse("[eyes]\ntwo_eye_disparity_frames = -1\n", config, error));
+	EXPECT_NE(error.find("eyes.two_eye_disparity_frames"), std::string::npos) << error;
 }

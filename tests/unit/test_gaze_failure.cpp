@@ -54,10 +54,11 @@ struct Harness {
 	SplitMix64 rng{ 4 };
 	std::uint64_t frame = 0;
 
-	explicit Harness(bool failure_handling)
+	explicit Harness(bool failure_handling, int disparity_frames = 0)
 	{
 		EyeStageConfig config;
 		config.failure_handling = failure_handling;
+		config.disparity_frames = disparity_frames;
 		std::string error;
 		EXPECT_TRUE(stage->configure_core(config, &prior(), error)) << error;
 	}
@@ -158,6 +159,42 @@ TEST(GazeFailure, TwoEyeOutlierHoldsTheWrongEye)
 	EXPECT_FALSE(r.eyes[kEyeLeft].outlier);
 	EXPECT_FALSE(r.eyes[kEyeLeft].held);
 	EXPECT_NEAR(r.eyes[kEyeLeft].phi, pl - 0.4, 0.05);
+}
+
+// One eye steadily higher than the other (its eyeball or its lids give it a
+// bias of its own), over saccades between targets, which free the gaze from
+// the dynamic prior: the paper's test flags the first frames at every target;
+// with the steady disparity taken out it flags none once the mean has
+// settled, and still flags a jump.
+TEST(GazeFailure, SteadyVerticalDisparityIsTakenOut)
+{
+	const Point3d targets[] = { { 60.0, 30.0, 0.0 },   { -150.0, -60.0, 0.0 },
+				    { 150.0, 90.0, 0.0 },  { -90.0, 110.0, 0.0 },
+				    { 120.0, -100.0, 0.0 }, { -140.0, 20.0, 0.0 } };
+	const double bias = 0.25;  // rad, more than the test's 0.2
+	Harness plain(true), debiased(true, 20);
+	std::uint64_t settled_at = 0;
+	double pr = 0, tr = 0, pl = 0, tl = 0;
+	for (int k = 0; k < 6; ++k) {
+		fixate(plain.scene, targets[k], pr, tr, pl, tl);
+		if (k == 3)
+			settled_at = debiased.stage->outliers();  // after 60 frames
+		for (int i = 0; i < 20; ++i) {
+			plain.run(pr, tr, pl, tl + bias);
+			debiased.run(pr, tr, pl, tl + bias);
+		}
+	}
+	std::printf("steady 0.25 rad vertical disparity, 6 targets x 20 frames: %llu outliers "
+		    "with the paper's test, %llu with it taken out (time constant 20 frames), "
+		    "%llu of them at the last 3 targets\n",
+		    static_cast<unsigned long long>(plain.stage->outliers()),
+		    static_cast<unsigned long long>(debiased.stage->outliers()),
+		    static_cast<unsigned long long>(debiased.stage->outliers() - settled_at));
+	EXPECT_GE(plain.stage->outliers(), 12u);
+	EXPECT_EQ(debiased.stage->outliers(), settled_at);  // none at the last 3 targets
+	const FrameResult r = debiased.run(pr, tr, pl - 0.4, tl + bias);
+	EXPECT_TRUE(r.eyes[kEyeLeft].outlier);
+	EXPECT_FALSE(r.eyes[kEyeRight].outlier);
 }
 
 TEST(GazeFailure, FirstFrameOutlierStandsFlagged)

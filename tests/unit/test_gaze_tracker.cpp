@@ -96,6 +96,40 @@ TEST(GazeTracker, NoEdgesUsesTheCentreAlone)
 	EXPECT_FALSE(fresh.has_state());
 }
 
+// GazeCentre::LimbusHeight: the limbus fit's height, the mean shift's x. The
+// mean-shift centre here sits 1.5 px low (a lid over the top of the iris)
+// and the limbus fit 2 px to the side.
+TEST(GazeTracker, LimbusHeightTakesTheLimbusFitsHeight)
+{
+	test::GazeScene scene;
+	SplitMix64 rng{ 3 };
+	auto obs = std::make_unique<EyeObservation>();
+	test::ObservationNoise noise;
+	noise.drop_edges = true;  // the centre term alone
+	const double phi = 0.15, theta = 0.2;
+	test::make_observation(scene, EyeSide::Right, phi, theta, noise, rng, *obs);
+	const Point2f truth = obs->pupil;
+	obs->pupil_mean_shift = { truth.x, truth.y + 1.5f };
+	obs->pupil = { truth.x + 2.0f, truth.y };
+	obs->pupil_refined = true;
+	const Eyeball e = scene.eyeball(EyeSide::Right, 6.0);
+	GazeTrackerConfig config;
+	GazeEstimate mean_shift, limbus;
+	GazeTracker a, b;
+	a.configure(config);
+	ASSERT_TRUE(a.update(*obs, scene.camera, e, 5, mean_shift));
+	config.centre = GazeCentre::LimbusHeight;
+	b.configure(config);
+	ASSERT_TRUE(b.update(*obs, scene.camera, e, 5, limbus));
+	std::printf("theta error: mean shift %.2f deg, limbus height %.2f deg; phi error %.2f / "
+		    "%.2f deg\n", (mean_shift.theta - theta) * 180 / M_PI,
+		    (limbus.theta - theta) * 180 / M_PI, (mean_shift.phi - phi) * 180 / M_PI,
+		    (limbus.phi - phi) * 180 / M_PI);
+	EXPECT_GT(std::fabs(mean_shift.theta - theta), 3.0 * M_PI / 180);
+	EXPECT_LT(std::fabs(limbus.theta - theta), 1.0 * M_PI / 180);
+	EXPECT_NEAR(limbus.phi, mean_shift.phi, 0.5 * M_PI / 180);  // x is the mean shift's
+}
+
 TEST(GazeTracker, Deterministic)
 {
 	test::GazeScene scene;

@@ -204,13 +204,38 @@ TEST(LibcameraErrors, HelperIsFoundInTheBuildTree)
 	EXPECT_EQ(::access(path.c_str(), X_OK), 0) << path;
 }
 
+// A stand-in helper: a shell script (gazed runs it with its socket on fd 3)
+// that GAZED_LIBCAMERA_HELPER names while alive.
+struct ScriptHelper {
+	ScriptHelper(const std::string &name, const std::string &body)
+		: path(::testing::TempDir() + name)
+	{
+		std::ofstream(path) << "#!/bin/sh\n" << body;
+		EXPECT_EQ(::chmod(path.c_str(), 0755), 0);
+		helper = std::make_unique<HelperOverride>(path);
+	}
+	~ScriptHelper() { ::unlink(path.c_str()); }
+	std::string path;
+	std::unique_ptr<HelperOverride> helper;
+};
+
+// The camera of "libcamera:" with whatever helper is named; false from
+// configure() is expected.
+std::unique_ptr<gazed::hal::Camera> configure_failing()
+{
+	std::string error;
+	std::unique_ptr<gazed::hal::Camera> camera = create_camera("libcamera:", error);
+	EXPECT_NE(camera, nullptr) << error;
+	if (camera)
+		EXPECT_FALSE(camera->configure(CameraConfig{}));
+	return camera;
+}
+
 TEST(LibcameraErrors, MissingHelperIsNamed)
 {
 	HelperOverride helper("/nonexistent/gazed-libcamera-helper");
-	std::string error;
-	std::unique_ptr<gazed::hal::Camera> camera = create_camera("libcamera:", error);
-	ASSERT_NE(camera, nullptr) << error;
-	EXPECT_FALSE(camera->configure(CameraConfig{}));
+	std::unique_ptr<gazed::hal::Camera> camera = configure_failing();
+	ASSERT_NE(camera, nullptr);
 	EXPECT_NE(camera->last_error().find("GAZED_LIBCAMERA_HELPER='/nonexistent/"
 					    "gazed-libcamera-helper' is not an executable file"),
 		  std::string::npos)
@@ -221,45 +246,27 @@ TEST(LibcameraErrors, MissingHelperIsNamed)
 // A helper that ends without answering: how it ended is in the error.
 TEST(LibcameraErrors, HelperThatDiesIsNamed)
 {
-	const std::string script = ::testing::TempDir() + "gazed-helper-dies.sh";
-	{
-		std::ofstream out(script);
-		out << "#!/bin/sh\nkill -9 $$\n";
-	}
-	ASSERT_EQ(::chmod(script.c_str(), 0755), 0);
-	HelperOverride helper(script);
-	std::string error;
-	std::unique_ptr<gazed::hal::Camera> camera = create_camera("libcamera:", error);
-	ASSERT_NE(camera, nullptr) << error;
-	EXPECT_FALSE(camera->configure(CameraConfig{}));
+	ScriptHelper script("gazed-helper-dies.sh", "kill -9 $$\n");
+	std::unique_ptr<gazed::hal::Camera> camera = configure_failing();
+	ASSERT_NE(camera, nullptr);
 	EXPECT_NE(camera->last_error().find("gazed-libcamera-helper was killed by signal 9"),
 		  std::string::npos)
 		<< camera->last_error();
 	EXPECT_FALSE(camera->start());
-	::unlink(script.c_str());
 }
 
 // A helper of another build (another protocol) is refused, saying so.
 TEST(LibcameraErrors, HelperOfAnotherProtocolIsRefused)
 {
-	const std::string script = ::testing::TempDir() + "gazed-helper-old.sh";
-	{
-		std::ofstream out(script);
-		// Speaks nothing: writes a short packet on its socket and waits.
-		out << "#!/bin/sh\nprintf 'old' >&3\nsleep 5\n";
-	}
-	ASSERT_EQ(::chmod(script.c_str(), 0755), 0);
-	HelperOverride helper(script);
-	std::string error;
-	std::unique_ptr<gazed::hal::Camera> camera = create_camera("libcamera:", error);
-	ASSERT_NE(camera, nullptr) << error;
-	EXPECT_FALSE(camera->configure(CameraConfig{}));
+	// Speaks nothing: writes a short packet on its socket and waits.
+	ScriptHelper script("gazed-helper-old.sh", "printf 'old' >&3\nsleep 5\n");
+	std::unique_ptr<gazed::hal::Camera> camera = configure_failing();
+	ASSERT_NE(camera, nullptr);
 	EXPECT_NE(camera->last_error().find("a helper from another build?"), std::string::npos)
 		<< camera->last_error();
 	auto *process = dynamic_cast<gazed::hal::LibcameraProcessCamera *>(camera.get());
 	ASSERT_NE(process, nullptr);
 	EXPECT_EQ(process->helper_pid(), 0);  // killed, not left behind
-	::unlink(script.c_str());
 }
 
 #else
