@@ -66,11 +66,11 @@ struct EyeStageConfig {
 	double outlier_rad = kDefaultBinocularOutlierRad;
 	// The two-eye test compares the eyes after taking out a steady vertical
 	// disparity: a running mean of theta_left - theta_right with this time
-	// constant in frames, from 0 (0: none, the paper's test). The vergence model has
-	// both eyes at the same height, but each eyeball's placement and each
-	// eye's lids give it a steady vertical bias of its own (about 6 degrees
-	// between the eyes with GazeCentre::LimbusHeight on the pointer's
-	// recordings), which held whole calibration targets.
+	// constant in frames, from 0 (0: none, the paper's test). The vergence
+	// model has both eyes at the same height, but each eyeball's placement
+	// and each eye's lids give it a steady vertical bias of its own (about 6
+	// degrees between the eyes with GazeCentre::LimbusHeight on the
+	// pointer's recordings), which held whole calibration targets.
 	int disparity_frames = 0;
 	bool failure_handling = true;   // hold on closed eyes and two-eye outliers
 	bool calibrate = true;          // false: population iris radius throughout

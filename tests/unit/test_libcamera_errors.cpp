@@ -258,8 +258,9 @@ TEST(LibcameraErrors, HelperThatDiesIsNamed)
 // A helper of another build (another protocol) is refused, saying so.
 TEST(LibcameraErrors, HelperOfAnotherProtocolIsRefused)
 {
-	// Speaks nothing: writes a short packet on its socket and waits.
-	ScriptHelper script("gazed-helper-old.sh", "printf 'old' >&3\nsleep 5\n");
+	// Speaks nothing: writes a short packet on its socket and waits (as
+	// itself: exec, so that killing it leaves no child behind).
+	ScriptHelper script("gazed-helper-old.sh", "printf 'old' >&3\nexec sleep 5\n");
 	std::unique_ptr<gazed::hal::Camera> camera = configure_failing();
 	ASSERT_NE(camera, nullptr);
 	EXPECT_NE(camera->last_error().find("a helper from another build?"), std::string::npos)
