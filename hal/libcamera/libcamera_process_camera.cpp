@@ -246,12 +246,12 @@ void LibcameraProcessCamera::helper_gone()
 	socket_ = -1;
 }
 
-bool LibcameraProcessCamera::send_command(int command, int slot)
+bool LibcameraProcessCamera::send_command(Command command, int slot)
 {
 	if (socket_ < 0)
 		return false;
 	CommandMessage message;
-	message.command = static_cast<Command>(command);
+	message.command = command;
 	message.slot = slot;
 	for (;;) {
 		const ssize_t sent = ::send(socket_, &message, sizeof message, MSG_NOSIGNAL);
@@ -263,9 +263,8 @@ bool LibcameraProcessCamera::send_command(int command, int slot)
 	}
 }
 
-bool LibcameraProcessCamera::await_reply(int kind, int timeout_ms, void *reply_out)
+bool LibcameraProcessCamera::await_reply(Reply kind, int timeout_ms, ReplyMessage &reply)
 {
-	auto &reply = *static_cast<ReplyMessage *>(reply_out);
 	const std::int64_t deadline = monotonic_ms() + timeout_ms;
 	for (;;) {
 		const std::int64_t left = deadline - monotonic_ms();
@@ -311,8 +310,8 @@ bool LibcameraProcessCamera::await_reply(int kind, int timeout_ms, void *reply_o
 				    std::to_string(libcamera_helper::kProtocolVersion) +
 				    "): a helper from another build?");
 		}
-		if (static_cast<int>(reply.reply) == kind) {
-			if (kind == static_cast<int>(Reply::Configured))
+		if (reply.reply == kind) {
+			if (kind == Reply::Configured)
 				reply.slot = passed_fd;  // the memfd travels in the slot field
 			else if (passed_fd >= 0)
 				::close(passed_fd);
@@ -322,7 +321,7 @@ bool LibcameraProcessCamera::await_reply(int kind, int timeout_ms, void *reply_o
 			::close(passed_fd);
 		// A frame that arrived before the answer is not wanted.
 		if (reply.reply == Reply::Frame && reply.status == static_cast<int>(CaptureStatus::Ok))
-			send_command(static_cast<int>(Command::Release), reply.slot);
+			send_command(Command::Release, reply.slot);
 	}
 }
 
@@ -339,7 +338,7 @@ bool LibcameraProcessCamera::configure(const CameraConfig &config)
 	if (!spawn_helper())
 		return false;
 	ReplyMessage reply;
-	if (!await_reply(static_cast<int>(Reply::Configured), kConfigureTimeoutMs, &reply)) {
+	if (!await_reply(Reply::Configured, kConfigureTimeoutMs, reply)) {
 		if (socket_ < 0 && last_error_.find("status 127") != std::string::npos)
 			last_error_ = label_ + ": gazed-libcamera-helper could not be run (exit 127)";
 		end_helper(false);
@@ -395,10 +394,10 @@ bool LibcameraProcessCamera::start()
 		return fail(label_ + ": start() before a successful configure()");
 	if (streaming_)
 		return true;
-	if (!send_command(static_cast<int>(Command::Start), -1))
+	if (!send_command(Command::Start, -1))
 		return fail(label_ + ": cannot reach gazed-libcamera-helper: " + std::strerror(errno));
 	ReplyMessage reply;
-	if (!await_reply(static_cast<int>(Reply::Started), kCommandTimeoutMs, &reply))
+	if (!await_reply(Reply::Started, kCommandTimeoutMs, reply))
 		return false;
 	if (!reply.ok)
 		return fail(reply.error);
@@ -417,10 +416,10 @@ void LibcameraProcessCamera::stop()
 	if (!streaming_)
 		return;
 	streaming_ = false;
-	if (camera_failed_ || !send_command(static_cast<int>(Command::Stop), -1))
+	if (camera_failed_ || !send_command(Command::Stop, -1))
 		return;
 	ReplyMessage reply;
-	await_reply(static_cast<int>(Reply::Stopped), kCommandTimeoutMs, &reply);
+	await_reply(Reply::Stopped, kCommandTimeoutMs, reply);
 }
 
 bool LibcameraProcessCamera::reopen()
@@ -508,7 +507,7 @@ CaptureStatus LibcameraProcessCamera::acquire(FrameView &out, int timeout_ms)
 
 void LibcameraProcessCamera::release(const FrameView &frame)
 {
-	send_command(static_cast<int>(Command::Release), frame.buffer_index);
+	send_command(Command::Release, frame.buffer_index);
 }
 
 std::string LibcameraProcessCamera::describe() const

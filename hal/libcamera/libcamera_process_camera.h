@@ -42,6 +42,12 @@
 
 namespace gazed::hal {
 
+namespace libcamera_helper {
+enum class Command : std::uint32_t;
+enum class Reply : std::uint32_t;
+struct ReplyMessage;
+} // namespace libcamera_helper
+
 class LibcameraProcessCamera : public Camera {
 public:
 	explicit LibcameraProcessCamera(std::string argument);
@@ -91,8 +97,9 @@ private:
 	void end_helper(bool gracefully);
 	// One reply of the kind wanted within timeout_ms (frames before it are
 	// given back); false with last_error_ set otherwise.
-	bool await_reply(int kind, int timeout_ms, void *reply);
-	bool send_command(int command, int slot);
+	bool await_reply(libcamera_helper::Reply kind, int timeout_ms,
+			 libcamera_helper::ReplyMessage &reply);
+	bool send_command(libcamera_helper::Command command, int slot);
 	void helper_gone();
 
 	std::string argument_;
