@@ -412,6 +412,7 @@ void Calibrator::configure(const CalibrationConfig &config, const ScreenGeometry
 	config_ = config;
 	config_.targets = std::clamp(config_.targets, 3, kMaxCalibrationTargets);
 	config_.validation_targets = std::clamp(config_.validation_targets, 0, kMaxValidationTargets);
+	config_.max_skipped = std::max(config_.max_skipped, 0);
 	screen_ = screen;
 	source_ = source;
 	status_ = CalibrationStatus();
@@ -504,12 +505,18 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 			begin_target(index, t_ns);
 			return false;
 		}
-		std::snprintf(status_.reason, sizeof(status_.reason),
-			      "target %d: %d fixation samples after %d retries, need %d (blinks, "
-			      "saccades or no gaze)",
-			      index, collected_[index].n, retry_, config_.min_samples);
-		status_.state = CalibrationState::Failed;
-		return true;
+		if (status_.skipped < config_.max_skipped) {
+			++status_.skipped;
+			status_.skipped_targets |= std::uint32_t(1) << index;
+			collected_[index].skipped = true;
+		} else {
+			std::snprintf(status_.reason, sizeof(status_.reason),
+				      "target %d: %d fixation samples after %d retries, need %d "
+				      "(blinks, saccades or no gaze)",
+				      index, collected_[index].n, retry_, config_.min_samples);
+			status_.state = CalibrationState::Failed;
+			return true;
+		}
 	}
 	if (index + 1 < status_.total) {
 		begin_target(index + 1, t_ns);
@@ -518,39 +525,102 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 	return finish();
 }
 
+int Calibrator::outlier(const Angles *measured, const Angles *target, int n)
+{
+	const int min_n = config_.model == CalibrationModel::Bilinear ? 5 : 3;
+	// Two targets out of the layout leave a side of the screen to
+	// extrapolation: with one skipped, none is taken out.
+	if (!(config_.outlier_factor > 0.0) || n < config_.targets || n - 1 < min_n + 2)
+		return -1;
+	std::array<double, kMaxCalibrationTargets> loo{};
+	std::array<Angles, kMaxCalibrationTargets> m, t;
+	for (int i = 0; i < n; ++i) {
+		int k = 0;
+		for (int j = 0; j < n; ++j)
+			if (j != i) {
+				m[k] = measured[j];
+				t[k] = target[j];
+				++k;
+			}
+		PointerFit fit;
+		std::string error;
+		if (!fit_pointer_map(m.data(), t.data(), k, config_.model, fit, error))
+			return -1;
+		loo[i] = angle_deg(angles_direction(apply_fit(fit, measured[i])),
+				   angles_direction(target[i]));
+	}
+	const int worst = int(std::max_element(loo.begin(), loo.begin() + n) - loo.begin());
+	std::array<double, kMaxCalibrationTargets> rest{};
+	int k = 0;
+	for (int i = 0; i < n; ++i)
+		if (i != worst)
+			rest[k++] = loo[i];
+	std::nth_element(rest.begin(), rest.begin() + k / 2, rest.begin() + k);
+	const double median = k % 2 ? rest[k / 2]
+				    : 0.5 * (rest[k / 2] + *std::max_element(rest.begin(),
+									       rest.begin() + k / 2));
+	if (loo[worst] <= kOutlierMinDeg || loo[worst] <= config_.outlier_factor * median)
+		return -1;
+	status_.outlier_deg = loo[worst];
+	status_.outlier_median_deg = median;
+	return worst;
+}
+
 bool Calibrator::finish()
 {
 	std::array<Angles, kMaxCalibrationTargets + kMaxValidationTargets> measured, target;
 	std::array<Vec3, kMaxCalibrationTargets + kMaxValidationTargets> origin;
+	// The kept targets, calibration first: index into collected_.
+	std::array<int, kMaxCalibrationTargets + kMaxValidationTargets> kept_index;
+	int kept = 0, kept_calibration = 0;
 	for (int i = 0; i < status_.total; ++i) {
 		const Collected &c = collected_[i];
-		measured[i] = { c.measured_sum.yaw / c.n, c.measured_sum.pitch / c.n };
-		target[i] = { c.target_sum.yaw / c.n, c.target_sum.pitch / c.n };
-		origin[i] = { c.origin_sum[0] / c.n, c.origin_sum[1] / c.n, c.origin_sum[2] / c.n };
+		if (c.skipped)
+			continue;
+		measured[kept] = { c.measured_sum.yaw / c.n, c.measured_sum.pitch / c.n };
+		target[kept] = { c.target_sum.yaw / c.n, c.target_sum.pitch / c.n };
+		origin[kept] = { c.origin_sum[0] / c.n, c.origin_sum[1] / c.n, c.origin_sum[2] / c.n };
+		kept_index[kept] = i;
+		kept_calibration += i < config_.targets;
+		++kept;
+	}
+	const int out = outlier(measured.data(), target.data(), kept_calibration);
+	if (out >= 0) {
+		status_.outlier_target = kept_index[out];
+		// Out of the fit and out of the validation: rotate it past the rest.
+		std::rotate(measured.begin() + out, measured.begin() + out + 1, measured.begin() + kept);
+		std::rotate(target.begin() + out, target.begin() + out + 1, target.begin() + kept);
+		std::rotate(origin.begin() + out, origin.begin() + out + 1, origin.begin() + kept);
+		std::rotate(kept_index.begin() + out, kept_index.begin() + out + 1,
+			    kept_index.begin() + kept);
+		--kept_calibration;
+		--kept;
 	}
 	std::string error;
 	PointerFit fit;
-	if (!fit_pointer_map(measured.data(), target.data(), config_.targets, config_.model, fit,
+	if (!fit_pointer_map(measured.data(), target.data(), kept_calibration, config_.model, fit,
 			     error)) {
+		if (status_.skipped > 0)
+			error += " (after skipping " + std::to_string(status_.skipped) + " targets)";
 		fail(error.c_str());
 		return true;
 	}
 	fit.source = source_;
-	if (config_.validation_targets > 0) {
+	if (kept > kept_calibration) {
 		double deg = 0.0, px = 0.0;
-		for (int v = 0; v < config_.validation_targets; ++v) {
-			const int i = config_.targets + v;
-			const Angles c = apply_fit(fit, measured[i]);
-			deg += angle_deg(angles_direction(c), angles_direction(target[i]));
-			const ScreenPoint p = corrected_point(screen_, fit, origin[i], collected_[i].frame,
-							      measured[i]);
+		for (int k = kept_calibration; k < kept; ++k) {
+			const int v = kept_index[k] - config_.targets;
+			const Angles c = apply_fit(fit, measured[k]);
+			deg += angle_deg(angles_direction(c), angles_direction(target[k]));
+			const ScreenPoint p = corrected_point(screen_, fit, origin[k],
+							      collected_[kept_index[k]].frame, measured[k]);
 			const std::array<double, 2> t = validation_target(config_, v);
 			px += p.hit ? std::hypot(p.x_px - t[0] * screen_.width_px,
 						 p.y_px - t[1] * screen_.height_px)
 				    : 1e6;
 		}
-		fit.validation_deg = deg / config_.validation_targets;
-		fit.validation_px = px / config_.validation_targets;
+		fit.validation_deg = deg / (kept - kept_calibration);
+		fit.validation_px = px / (kept - kept_calibration);
 	}
 	fit_ = fit;
 	status_.state = CalibrationState::Done;

@@ -96,10 +96,23 @@ struct CalibrationConfig {
 	double settle_s = 0.6;             // after the cursor jumps: the saccade
 	double collect_s = 0.8;            // fixation samples are taken here
 	int min_samples = 8;               // per target, else retried
-	int max_retries = 1;               // per target, then the calibration fails
+	int max_retries = 1;               // per target, then it is skipped or the calibration fails
+	// Targets (calibration or validation) that may be left out once their
+	// retries are used up; the fit takes the rest, if the model has enough.
+	// 0: one such target fails the calibration.
+	int max_skipped = 1;
 	double saccade_deg_s = 120.0;      // frame-to-frame speed above this: no fixation
 	double good_deg = 3.0;             // validation error for quality "good"
+	// A calibration target whose leave-one-out error (the fit on the other
+	// targets, at this one) is more than this many times the others' median
+	// and over kOutlierMinDeg is left out of the fit, one at most, when no
+	// calibration target was skipped and enough remain for a spare degree of
+	// freedom. One target that
+	// the gaze misreads (a corner where the eye is foreshortened) otherwise
+	// tilts the whole map (docs/POINTER.md, "Outlier targets"). 0: off.
+	double outlier_factor = 2.5;
 };
+inline constexpr double kOutlierMinDeg = 1.0;
 
 // Target i of the layout, normalised 0..1 screen position; validation
 // targets sit between the calibration targets.
@@ -113,6 +126,11 @@ struct CalibrationStatus {
 	int target = -1;                   // current: 0.. calibration, then validation
 	int total = 0;                     // calibration + validation targets
 	int retries = 0;
+	int skipped = 0;                   // targets left out (max_skipped)
+	std::uint32_t skipped_targets = 0; // bit i: target i was skipped
+	int outlier_target = -1;           // calibration target left out of the fit (outlier_factor)
+	double outlier_deg = 0.0;          // its leave-one-out error
+	double outlier_median_deg = 0.0;   // the other targets' median leave-one-out error
 	int rejected_samples = 0;          // blink, held gaze or saccade
 	double fit_rms_deg = 0.0;
 	double validation_deg = -1.0;
@@ -141,6 +159,7 @@ public:
 private:
 	struct Collected {
 		int n = 0;
+		bool skipped = false;
 		Angles measured_sum;
 		Angles target_sum;
 		std::array<double, 3> origin_sum{};
@@ -148,6 +167,9 @@ private:
 	};
 	void begin_target(int index, std::int64_t t_ns);
 	void fail(const char *why);
+	// The calibration target (of n, index into the arrays) whose leave-one-out
+	// error marks it an outlier, or -1.
+	int outlier(const Angles *measured, const Angles *target, int n);
 	bool finish();
 
 	CalibrationConfig config_;

@@ -60,6 +60,10 @@ bool Tracker::configure(const TrackerConfig &config, const ShapePredictorModel &
 		error = "tracker: box_hold_px must be in 0..20";
 		return false;
 	}
+	if (!(config.reframe_iou >= kSameFaceIou && config.reframe_iou <= 1.0)) {
+		error = "tracker: reframe_iou must be in 0.3..1";
+		return false;
+	}
 	if (!predictor_.configure(model, error))
 		return false;
 	if (!head_pose_.configure(config.head_pose, image_width, image_height, error))
@@ -79,6 +83,7 @@ void Tracker::update_thresholds(const TrackerConfig &config)
 	config_.min_fit_quality = config.min_fit_quality;
 	config_.min_face_px = config.min_face_px;
 	config_.box_hold_px = config.box_hold_px;
+	config_.reframe_iou = std::clamp(config.reframe_iou, kSameFaceIou, 1.0);
 }
 
 void Tracker::reset()
@@ -261,7 +266,7 @@ void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count
 	const RectI then_box = box_of(then);
 
 	const RectI *match = nullptr;
-	double best = 0.3;   // intersection over union that counts as the same face
+	double best = kSameFaceIou;
 	int usable = 0;
 	for (int i = 0; i < count; ++i) {
 		if (faces[i].width() < config_.min_face_px)
@@ -279,8 +284,15 @@ void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count
 		const double scale = then.shape_spread > 0.0
 					     ? followed_.shape_spread / then.shape_spread
 					     : 1.0;
+		const FollowedBox kept = followed_;
 		anchor_followed_box(*match, followed_.shape_cx - then.shape_cx,
 				    followed_.shape_cy - then.shape_cy, scale);
+		// Close enough: keep the framing the landmarks already start from.
+		if (config_.reframe_iou < 1.0 &&
+		    overlap(box_of(followed_), box_of(kept)) >= config_.reframe_iou)
+			followed_ = kept;
+		else
+			++reframed_;
 		verify_misses_ = 0;
 		++confirmed_;
 		return;

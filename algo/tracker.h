@@ -35,6 +35,12 @@ struct TrackerConfig {
 	// moves with the landmarks' noise, and each rounding flip of an edge
 	// changes the landmarks (docs/POINTER.md). 0: the followed box as is.
 	int box_hold_px = 0;
+	// A verification gives the followed box the detector's framing only when
+	// the two overlap (intersection over union) less than this. The
+	// detector's box of a still face can flip between framings (on the
+	// pointer recordings two, 17 % apart in width), and each flip moves every
+	// landmark (docs/POINTER.md, "Re-framing"). 1: on every verification.
+	double reframe_iou = 1.0;
 	HeadPoseConfig head_pose;
 };
 
@@ -75,6 +81,8 @@ public:
 	void verify(std::uint64_t detected_frame, const RectI *faces, int count);
 	std::uint64_t verifications_confirmed() const { return confirmed_; }
 	std::uint64_t verifications_rejected() const { return rejected_; }
+	// Confirmations that moved the followed box to the detector's framing.
+	std::uint64_t verifications_reframed() const { return reframed_; }
 
 	void set_clock(StageClock *clock) { clock_ = clock; }
 	const StageTimes &last_stage_times() const { return times_; }
@@ -87,6 +95,8 @@ public:
 
 private:
 	static constexpr int kMaxFaces = 16;
+	// A detection overlapping the followed box this much is the same face.
+	static constexpr double kSameFaceIou = 0.3;
 
 	bool acquire(const GrayImageView &image, RectI &box);
 	RectI tracking_box();
@@ -140,6 +150,7 @@ private:
 	int verify_misses_ = 0;
 	std::uint64_t confirmed_ = 0;
 	std::uint64_t rejected_ = 0;
+	std::uint64_t reframed_ = 0;
 
 	StageClock *clock_ = nullptr;
 	StageTimes times_;

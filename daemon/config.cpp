@@ -182,6 +182,7 @@ const std::vector<Key> &keys()
 		{ "tracker", "landmark_inits", integer(1, 9, [](Config &c, std::int64_t v) { c.tracker.landmark_inits = int(v); }) },
 		{ "tracker", "landmark_init_spread", number(0.0, 0.2, [](Config &c, double v) { c.tracker.landmark_init_spread = v; }) },
 		{ "tracker", "box_hold_px", integer(0, 20, [](Config &c, std::int64_t v) { c.tracker.box_hold_px = int(v); }) },
+		{ "tracker", "reframe_iou", number(0.3, 1.0, [](Config &c, double v) { c.tracker.reframe_iou = v; }) },
 
 		{ "head_pose", "focal_px", number(0.0, 100000.0, [](Config &c, double v) { c.tracker.head_pose.focal_px = v; }) },
 		{ "head_pose", "principal_x", number(-1.0, 100000.0, [](Config &c, double v) { c.principal_x = v; }) },
@@ -453,8 +454,10 @@ const std::vector<Key> &keys()
 		{ "pointer", "collect_ms", integer(100, 10000, [](Config &c, std::int64_t v) { c.pointer.calibration.collect_s = double(v) * 1e-3; }) },
 		{ "pointer", "min_samples", integer(1, 1000, [](Config &c, std::int64_t v) { c.pointer.calibration.min_samples = int(v); }) },
 		{ "pointer", "max_retries", integer(0, 10, [](Config &c, std::int64_t v) { c.pointer.calibration.max_retries = int(v); }) },
+		{ "pointer", "max_skipped", integer(0, algo::kMaxCalibrationTargets + algo::kMaxValidationTargets, [](Config &c, std::int64_t v) { c.pointer.calibration.max_skipped = int(v); }) },
 		{ "pointer", "saccade_deg_s", number(1.0, 1000.0, [](Config &c, double v) { c.pointer.calibration.saccade_deg_s = v; }) },
 		{ "pointer", "good_deg", number(0.1, 45.0, [](Config &c, double v) { c.pointer.calibration.good_deg = v; }) },
+		{ "pointer", "outlier_factor", number(0.0, 100.0, [](Config &c, double v) { c.pointer.calibration.outlier_factor = v; }) },
 		{ "pointer", "min_cutoff_hz", number(0.01, 100.0, [](Config &c, double v) { c.pointer.pointer.filter.min_cutoff_hz = v; }) },
 		{ "pointer", "beta", number(0.0, 10.0, [](Config &c, double v) { c.pointer.pointer.filter.beta = v; }) },
 		{ "pointer", "d_cutoff_hz", number(0.01, 100.0, [](Config &c, double v) { c.pointer.pointer.filter.d_cutoff_hz = v; }) },

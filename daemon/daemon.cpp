@@ -190,6 +190,7 @@ ReloadOutcome reload_config(const std::string &profile, Config &active, LivePart
 	active.tracker.min_fit_quality = fresh.tracker.min_fit_quality;
 	active.tracker.min_face_px = fresh.tracker.min_face_px;
 	active.tracker.box_hold_px = fresh.tracker.box_hold_px;
+	active.tracker.reframe_iou = fresh.tracker.reframe_iou;
 	live.processor->update_thresholds(processor_config(active));
 	active.log_level = fresh.log_level;
 	set_log_level(active.log_level);

@@ -54,9 +54,9 @@ void usage(std::FILE *out)
 		"reload (SIGHUP, gazectl reload, gazectl profile NAME): the file is read again and\n"
 		"  checked (a bad value refuses the whole reload); applied live: [blink], [pointer],\n"
 		"  [attention], [screen], [hid], [gpio], [tracker] min_fit_quality/min_face_px/\n"
-		"  box_hold_px, log_level, annotate_every, timeout_ms, [control] record keys;\n"
-		"  [camera], models, [head_pose], [eyes], [output] files, [mqtt], [control] socket\n"
-		"  need a restart (named in the log and the reply)\n"
+		"  box_hold_px/reframe_iou, log_level, annotate_every, timeout_ms, [control] record\n"
+		"  keys; [camera], models, [head_pose], [eyes], [output] files, [mqtt], [control]\n"
+		"  socket need a restart (named in the log and the reply)\n"
 		"exit codes: 0 done, 1 a file source failed mid-stream, 2 usage, 3 config, 4 model,\n"
 		"  5 input, 6 output; a live camera that fails is reopened until it is back\n");
 }

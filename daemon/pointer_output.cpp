@@ -168,10 +168,19 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 		if (s.state == algo::CalibrationState::Done) {
 			pointer_.set_fit(calibrator_.fit());
 			GAZED_LOG_INFO("pointer: calibration done: %s fit %.2f deg RMS, validation "
-				       "%.2f deg / %.1f px, %s (%d retries, %d samples rejected)",
+				       "%.2f deg / %.1f px, %s (%d retries, %d targets skipped, %d samples "
+				       "rejected)",
 				       algo::calibration_model_name(calibrator_.fit().model),
 				       s.fit_rms_deg, s.validation_deg, s.validation_px,
-				       s.good ? "good" : "poor", s.retries, s.rejected_samples);
+				       s.good ? "good" : "poor", s.retries, s.skipped, s.rejected_samples);
+			for (int i = 0; i < s.total; ++i)
+				if (s.skipped_targets & (std::uint32_t(1) << i))
+					GAZED_LOG_INFO("pointer: calibration target %d skipped: too few "
+						       "fixation samples after its retries", i);
+			if (s.outlier_target >= 0)
+				GAZED_LOG_INFO("pointer: calibration target %d left out of the fit: %.2f deg "
+					       "off the fit on the others, their median %.2f deg",
+					       s.outlier_target, s.outlier_deg, s.outlier_median_deg);
 			std::string error;
 			if (!settings_.calibration_file.empty() &&
 			    !save_fit(settings_.calibration_file, calibrator_.fit(), error))

@@ -97,9 +97,11 @@ bool same(const PointerSettings &a, const PointerSettings &b)
 				q.dwell_s, q.dwell_radius_px, q.click_s, q.joystick_source,
 				q.joystick_gain, q.joystick_dead_zone_deg) &&
 	       std::tie(c.targets, c.model, c.validation_targets, c.margin, c.settle_s, c.collect_s,
-			c.min_samples, c.max_retries, c.saccade_deg_s, c.good_deg) ==
+			c.min_samples, c.max_retries, c.max_skipped, c.saccade_deg_s, c.good_deg,
+			c.outlier_factor) ==
 		       std::tie(d.targets, d.model, d.validation_targets, d.margin, d.settle_s,
-				d.collect_s, d.min_samples, d.max_retries, d.saccade_deg_s, d.good_deg);
+				d.collect_s, d.min_samples, d.max_retries, d.max_skipped, d.saccade_deg_s,
+				d.good_deg, d.outlier_factor);
 }
 
 std::string join(const std::vector<std::string> &parts)
@@ -141,7 +143,8 @@ ReloadChanges compare_configs(const Config &running, const Config &fresh)
 	ReloadChanges c;
 	c.thresholds = running.tracker.min_fit_quality != fresh.tracker.min_fit_quality ||
 		       running.tracker.min_face_px != fresh.tracker.min_face_px ||
-		       running.tracker.box_hold_px != fresh.tracker.box_hold_px;
+		       running.tracker.box_hold_px != fresh.tracker.box_hold_px ||
+		       running.tracker.reframe_iou != fresh.tracker.reframe_iou;
 	c.log_level = running.log_level != fresh.log_level;
 	c.screen = !same(running.screen, fresh.screen);
 	c.blink = !same(running.blink, fresh.blink);
@@ -165,6 +168,8 @@ ReloadChanges compare_configs(const Config &running, const Config &fresh)
 		l.push_back("[tracker] min_face_px");
 	if (running.tracker.box_hold_px != fresh.tracker.box_hold_px)
 		l.push_back("[tracker] box_hold_px");
+	if (running.tracker.reframe_iou != fresh.tracker.reframe_iou)
+		l.push_back("[tracker] reframe_iou");
 	if (c.log_level)
 		l.push_back("[daemon] log_level");
 	if (c.screen)

@@ -35,7 +35,7 @@ struct CommandLineOverrides {
 // What a fresh config changes against the running one.
 struct ReloadChanges {
 	// Applied live.
-	bool thresholds = false;        // [tracker] min_fit_quality, min_face_px, box_hold_px
+	bool thresholds = false;        // [tracker] min_fit_quality, min_face_px, box_hold_px, reframe_iou
 	bool log_level = false;         // [daemon] log_level
 	bool blink = false;             // any [blink] key
 	bool attention = false;         // any [attention] key or [screen]

@@ -29,30 +29,38 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
     endforeach()
   endforeach()
   # The gaze pointer's recording is of ../shared/data/pupils-dev/0040.jpg
-  # (skipped where absent). Its calibration meets its limits; the test
-  # fixations miss theirs: the gaze's per-target error of about 2.4 degrees
-  # RMS is not taken out by any calibration model tried (docs/POINTER.md).
-  gazed_known_failing(pointer_scenario_gaze_pointing "test fixations 74 px mean / 135 px max, jitter 31 px, lag 0.32 s, limits 60 / 100 / 8 px, 0.25 s")
+  # (skipped where absent). Its calibration and, since the calibration
+  # leaves out an outlier target (docs/POINTER.md, "Outlier targets"), its
+  # test fixations meet their limits (_fixations checks only those); its
+  # jitter and lag do not (_pointing).
+  add_test(NAME pointer_scenario_gaze_fixations
+    COMMAND pointer_scenario run ${pointer_scenario_dir} gaze fixations)
+  set_tests_properties(pointer_scenario_gaze_fixations PROPERTIES LABELS scenario
+    FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  gazed_known_failing(pointer_scenario_gaze_pointing "jitter 28 px, lag 0.32 s, limits 8 px, 0.25 s (test fixations 48 / 68 px within)")
   # The same face with the head kept still (a user who cannot turn it):
   # - _calibration: [eyes] gaze_edge_weight = 6 (docs/EYE_PIPELINE.md, "Edges
   #   in iris radii");
-  # - _fixations and _limbus_calibration: the [eyes] settings gazed.toml
-  #   gives for that user, the limbus fit's height and the two-eye test
-  #   without the eyes' steady vertical disparity as well ("The limbus fit's
-  #   height"): the test fixations' error, and the calibration, whose
-  #   validation misses its px limit on this seed (12 of 13 seeds within).
-  #   Their jitter and lag miss their limits (not checked here).
+  # - _fixations, _limbus_calibration and _pointing: the settings gazed.toml
+  #   gives for that user: the limbus fit's height and the two-eye test
+  #   without the eyes' steady vertical disparity ("The limbus fit's height"),
+  #   [tracker] reframe_iou = 0.6 and [pointer] fixation_radius_px = 150
+  #   (docs/POINTER.md, "Re-framing"): the test fixations' error, the
+  #   calibration, and every pointing limit, whose lag this seed misses
+  #   (10 of 13 seeds within every limit).
   set(pointer_still_dir ${PROJECT_BINARY_DIR}/pointer_scenario_still)
   add_test(NAME pointer_scenario_still_sequence
     COMMAND pointer_scenario make ${pointer_still_dir} 5 still)
   set_tests_properties(pointer_scenario_still_sequence PROPERTIES LABELS scenario
     FIXTURES_SETUP pointer_still_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
   set(still_head_eyes "gaze_centre = \"limbus_height\"\ntwo_eye_disparity_frames = 50\ngaze_edge_weight = 6")
-  foreach(variant calibration fixations limbus_calibration)
+  foreach(variant calibration fixations limbus_calibration pointing)
     set(checks ${variant})
-    set(eyes_keys "${still_head_eyes}")
+    set(env "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes}"
+      "GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6"
+      "GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
     if(variant STREQUAL "calibration")
-      set(eyes_keys "gaze_edge_weight = 6")
+      set(env "GAZED_SCENARIO_EYES_KEYS=gaze_edge_weight = 6")
     elseif(variant STREQUAL "limbus_calibration")
       set(checks calibration)
     endif()
@@ -60,9 +68,9 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       COMMAND pointer_scenario run ${pointer_still_dir} gaze ${checks})
     set_tests_properties(pointer_scenario_gaze_still_${variant} PROPERTIES LABELS scenario
       FIXTURES_REQUIRED pointer_still_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
-      ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=${eyes_keys}"
+      ENVIRONMENT "${env}"
       # The two calibration runs write the same DIR/gaze-calibration.
       RESOURCE_LOCK pointer_still_runs)
   endforeach()
-  gazed_known_failing(pointer_scenario_gaze_still_limbus_calibration "validation 1.46 deg / 77.3 px, limit 2 deg / 75 px (12 of 13 seeds within)")
+  gazed_known_failing(pointer_scenario_gaze_still_pointing "lag 0.58 s, limit 0.25 s (test fixations 43.5 / 84.5 px and jitter 6.1 px within; 10 of 13 seeds within every limit)")
 endif()

@@ -67,6 +67,11 @@ constexpr int kTargets = 9, kValidation = 4;
 // its frame-to-frame noise puts a quarter over saccade_deg_s: about 11 left.
 // A retry would put the daemon out of step with the script, so 5 suffice.
 constexpr int kMinSamples = 5;
+// A replay cannot look at a target again: a retry would put gazed out of
+// step with the script for the rest of the run (every later target
+// collected while the eyes are on another), so a target short of samples
+// is left out instead, up to this many.
+constexpr int kMaxSkipped = 2;
 // The user's head-pointer gain: head offset (deg) per screen fraction. Not
 // the geometric one: the calibration has to find it.
 constexpr double kYawPerScreen = -28.0, kPitchPerScreen = 18.0;
@@ -209,7 +214,8 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 	       << source << "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
 	       << "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
 	       << kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
-	       << int(kCollect * 1000) << "\nmin_samples = " << kMinSamples << "\n";
+	       << int(kCollect * 1000) << "\nmin_samples = " << kMinSamples
+	       << "\nmax_retries = 0\nmax_skipped = " << kMaxSkipped << "\n";
 	if (head)
 		config << unless_given(pointer_keys, "fixation_radius_px = " +
 							     std::to_string(kHeadFixationRadius))

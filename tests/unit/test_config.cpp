@@ -41,7 +41,9 @@ TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
 	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_focal, built_in.tracker.head_pose.w_focal);
 	EXPECT_EQ(from_file.tracker.landmark_inits, built_in.tracker.landmark_inits);
 	EXPECT_EQ(from_file.tracker.box_hold_px, built_in.tracker.box_hold_px);
+	EXPECT_DOUBLE_EQ(from_file.tracker.reframe_iou, built_in.tracker.reframe_iou);
 	EXPECT_EQ(from_file.pointer.calibration.model, built_in.pointer.calibration.model);
+	EXPECT_EQ(from_file.pointer.calibration.max_skipped, built_in.pointer.calibration.max_skipped);
 	EXPECT_EQ(from_file.tracker.head_pose.has_principal_point,
 		  built_in.tracker.head_pose.has_principal_point);
 	EXPECT_EQ(from_file.camera_config.buffer_count, built_in.camera_config.buffer_count);
@@ -90,6 +92,14 @@ TEST(Config, BoxHoldKey)
 	EXPECT_NE(error.find("t.toml:2: key 'tracker.box_hold_px'"), std::string::npos) << error;
 	EXPECT_FALSE(parse_config("[tracker]\nbox_hold_px = 1.5\n", "t.toml", config, error));
 	EXPECT_NE(error.find("tracker.box_hold_px"), std::string::npos) << error;
+	ASSERT_TRUE(parse_config("[pointer]\nmax_skipped = 2\n", "t.toml", config, error)) << error;
+	EXPECT_EQ(config.pointer.calibration.max_skipped, 2);
+	EXPECT_FALSE(parse_config("[pointer]\nmax_skipped = -1\n", "t.toml", config, error));
+	EXPECT_NE(error.find("t.toml:2: key 'pointer.max_skipped'"), std::string::npos) << error;
+	ASSERT_TRUE(parse_config("[tracker]\nreframe_iou = 0.6\n", "t.toml", config, error)) << error;
+	EXPECT_DOUBLE_EQ(config.tracker.reframe_iou, 0.6);
+	EXPECT_FALSE(parse_config("[tracker]\nreframe_iou = 0.2\n", "t.toml", config, error));
+	EXPECT_NE(error.find("t.toml:2: key 'tracker.reframe_iou'"), std::string::npos) << error;
 }
 
 TEST(Config, UnknownKeyNamesFileLineAndKey)

@@ -253,6 +253,38 @@ CalRun run_calibration(User &user, const CalibrationConfig &config, int closed_t
 
 } // namespace
 
+namespace {
+
+// How the simulated user looks at calibration target i: off by offset_px
+// (x and y) from it (the gaze misreads it), or with the eyes closed.
+struct Look {
+	double offset_px = 0.0;
+	bool closed = false;
+};
+
+template <typename PerTarget>
+CalibrationStatus calibrate_looking(User &user, const CalibrationConfig &config,
+				    PerTarget per_target, PointerFit *fit = nullptr)
+{
+	Calibrator cal;
+	cal.configure(config, user.screen, PointerSource::Gaze);
+	cal.start(0);
+	std::int64_t t = 0;
+	for (int f = 0; f < 30 * 60 && cal.running(); ++f, t += kFrameNs) {
+		const std::array<double, 2> target = cal.target_px();
+		const Look look = per_target(cal.status().target);
+		user.closed = look.closed;
+		cal.update(t, pointer_ray(user.frame(t, target[0] + look.offset_px,
+						     target[1] + look.offset_px),
+					  PointerSource::Gaze));
+	}
+	if (fit)
+		*fit = cal.fit();
+	return cal.status();
+}
+
+} // namespace
+
 TEST(Calibrator, ConvergesToKnownMappingAndReportsResidual)
 {
 	User user;
@@ -338,6 +370,7 @@ TEST(Calibrator, FailsCleanlyWhenATargetNeverGetsFixations)
 	User user;
 	CalibrationConfig config;
 	config.max_retries = 1;
+	config.max_skipped = 0;
 	const CalRun run = run_calibration(user, config, 1, 99);
 	ASSERT_EQ(run.status.state, CalibrationState::Failed);
 	EXPECT_NE(std::string(run.status.reason).find("target 1"), std::string::npos)
@@ -345,10 +378,137 @@ TEST(Calibrator, FailsCleanlyWhenATargetNeverGetsFixations)
 	EXPECT_FALSE(run.fit.valid);
 }
 
+// One target without fixations (the user kept blinking) is left out: the
+// fit on the other four still finds the mapping, and the log counts it.
+TEST(Calibrator, SkipsATargetThatNeverGetsFixations)
+{
+	for (const int target : { 1, 6 }) {   // a calibration target, a validation target
+		User user;
+		user.noise_deg = 0.5;
+		CalibrationConfig config;
+		config.max_retries = 1;
+		config.max_skipped = 1;
+		const CalRun run = run_calibration(user, config, target, 99);
+		ASSERT_EQ(run.status.state, CalibrationState::Done) << target << ": " << run.status.reason;
+		EXPECT_EQ(run.status.skipped, 1) << target;
+		EXPECT_EQ(run.status.skipped_targets, 1u << target) << target;
+		EXPECT_EQ(run.status.retries, 1) << target;
+		const PointerFit truth = known_map();
+		for (int i = 0; i < 3; ++i) {
+			EXPECT_NEAR(run.fit.yaw[i], truth.yaw[i], 0.05) << target << " " << i;
+			EXPECT_NEAR(run.fit.pitch[i], truth.pitch[i], 0.05) << target << " " << i;
+		}
+		ASSERT_GE(run.status.validation_deg, 0.0) << target;
+		EXPECT_LT(run.status.validation_deg, 0.6) << target;
+		EXPECT_LT(run.status.validation_px, 30.0) << target;
+		std::printf("target %d skipped: fit %.3f deg RMS, validation %.3f deg / %.1f px\n",
+			    target, run.status.fit_rms_deg, run.status.validation_deg,
+			    run.status.validation_px);
+	}
+}
+
+// Skipping cannot go below what the model needs: the bilinear fit on 5
+// targets needs all 5, and the reason says a target was skipped.
+TEST(Calibrator, SkippingBelowTheModelsTargetsFails)
+{
+	User user;
+	CalibrationConfig config;
+	config.targets = 5;
+	config.model = CalibrationModel::Bilinear;
+	config.max_skipped = 1;
+	const CalRun run = run_calibration(user, config, 2, 99);
+	ASSERT_EQ(run.status.state, CalibrationState::Failed);
+	EXPECT_EQ(run.status.skipped, 1);
+	EXPECT_NE(std::string(run.status.reason).find("after skipping 1 targets"), std::string::npos)
+		<< run.status.reason;
+	EXPECT_FALSE(run.fit.valid);
+}
+
+// More targets without fixations than max_skipped: the one after the last
+// skip fails the calibration and is named.
+TEST(Calibrator, FailsOnTheTargetBeyondMaxSkipped)
+{
+	User user;
+	CalibrationConfig config;
+	config.max_retries = 0;
+	config.max_skipped = 1;
+	const CalibrationStatus s = calibrate_looking(user, config, [](int target) {
+		return Look{ 0.0, target == 1 || target == 3 };
+	});
+	ASSERT_EQ(s.state, CalibrationState::Failed);
+	EXPECT_EQ(s.skipped, 1);
+	EXPECT_NE(std::string(s.reason).find("target 3"), std::string::npos) << s.reason;
+}
+
+// One calibration target read 250 px (about 6 deg) off, as the gaze misreads
+// a far corner: with outlier_factor its leave-one-out error marks it and the
+// fit on the other 8 finds the mapping; without, the map is tilted.
+TEST(Calibrator, LeavesOutAnOutlierTarget)
+{
+	double mean_error[2] = {};
+	for (const double factor : { 0.0, 2.5 }) {
+		User user;
+		user.noise_deg = 0.3;
+		CalibrationConfig config;
+		config.targets = 9;
+		config.outlier_factor = factor;
+		PointerFit fit;
+		const CalibrationStatus s = calibrate_looking(
+			user, config, [](int target) { return Look{ target == 2 ? 250.0 : 0.0, false }; },
+			&fit);
+		ASSERT_EQ(s.state, CalibrationState::Done) << s.reason;
+		const PointerFit truth = known_map();
+		double err = 0.0;
+		for (int i = 0; i < 3; ++i)
+			err += std::fabs(fit.yaw[i] - truth.yaw[i]) + std::fabs(fit.pitch[i] - truth.pitch[i]);
+		mean_error[factor > 0.0] = err / 6.0;
+		std::printf("outlier_factor %.1f: left out %d (%.2f deg, others' median %.2f), fit %.3f "
+			    "deg RMS, validation %.3f deg / %.1f px, coefficient error %.4f\n",
+			    factor, s.outlier_target, s.outlier_deg, s.outlier_median_deg,
+			    s.fit_rms_deg, s.validation_deg, s.validation_px, err / 6.0);
+		if (factor > 0.0) {
+			EXPECT_EQ(s.outlier_target, 2);
+			EXPECT_GT(s.outlier_deg, 2.5 * s.outlier_median_deg);
+			EXPECT_LT(s.validation_deg, 0.6);
+		} else {
+			EXPECT_EQ(s.outlier_target, -1);
+			EXPECT_GT(s.validation_deg, 0.6);
+		}
+	}
+	EXPECT_LT(mean_error[1], 0.5 * mean_error[0]);
+
+	// With a calibration target skipped, none is taken out as well.
+	{
+		User user;
+		user.noise_deg = 0.3;
+		CalibrationConfig config;
+		config.targets = 9;
+		config.outlier_factor = 2.5;
+		config.max_retries = 0;
+		const CalibrationStatus s = calibrate_looking(user, config, [](int target) {
+			return Look{ target == 2 ? 250.0 : 0.0, target == 7 };
+		});
+		ASSERT_EQ(s.state, CalibrationState::Done) << s.reason;
+		EXPECT_EQ(s.skipped_targets, 1u << 7);
+		EXPECT_EQ(s.outlier_target, -1);
+	}
+
+	// No outlier: nothing is left out.
+	User user;
+	user.noise_deg = 0.5;
+	CalibrationConfig config;
+	config.targets = 9;
+	config.outlier_factor = 2.5;
+	const CalRun run = run_calibration(user, config);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+	EXPECT_EQ(run.status.outlier_target, -1) << run.status.outlier_deg;
+}
+
 TEST(Calibrator, RejectsSaccadeSamples)
 {
 	User user;
 	CalibrationConfig config;
+	config.max_skipped = 0;
 	// The gaze jumps 300 px (about 17 deg) every frame: no sample is a fixation.
 	const CalRun run = run_calibration(user, config, -1, 0, true);
 	ASSERT_EQ(run.status.state, CalibrationState::Failed);

@@ -91,14 +91,15 @@ TEST(ReloadChanges, LiveSectionsAndRestartSectionsAreNamedExactly)
 {
 	const Config a = parsed("[blink]\nenabled = true\nhold_ms = 400\n[camera]\nwidth = 640\n");
 	const Config b = parsed("[blink]\nenabled = true\nhold_ms = 250\n[camera]\nwidth = 320\n"
-				"[mqtt]\nport = 1884\n[tracker]\nmin_face_px = 40\nbox_hold_px = 3\n");
+				"[mqtt]\nport = 1884\n[tracker]\nmin_face_px = 40\nbox_hold_px = 3\n"
+				"reframe_iou = 0.6\n");
 	const daemon::ReloadChanges c = daemon::compare_configs(a, b);
 	EXPECT_TRUE(c.blink);
 	EXPECT_FALSE(c.pointer);
 	EXPECT_FALSE(c.attention);
 	EXPECT_TRUE(c.thresholds);
 	EXPECT_EQ(c.live, (std::vector<std::string>{ "[tracker] min_face_px", "[tracker] box_hold_px",
-						     "[blink]" }));
+						     "[tracker] reframe_iou", "[blink]" }));
 	EXPECT_EQ(c.restart, (std::vector<std::string>{ "[camera]", "[mqtt]" }));
 	EXPECT_EQ(daemon::restart_sections(c), "[camera], [mqtt]");
 }

@@ -102,6 +102,59 @@ TEST_F(TrackerTest, ConfirmedVerificationKeepsTheFace)
 	EXPECT_EQ(r.state, algo::TrackState::Tracked);
 }
 
+// The detector's box of a still face flips between framings (on the pointer
+// recordings two, 17 % apart in width); with reframe_iou such a flip leaves
+// the followed box, and so the landmarks, where they were.
+TEST_F(TrackerTest, ReframeIouKeepsTheFramingOfAConfirmingDetection)
+{
+	auto shrunk = [](const algo::RectI &b, double f) {
+		const long dx = std::lround(0.5 * f * double(b.width()));
+		const long dy = std::lround(0.5 * f * double(b.height()));
+		return algo::RectI{ b.left + dx, b.top + dy, b.right - dx, b.bottom - dy };
+	};
+	for (const double reframe_iou : { 1.0, 0.6 }) {
+		algo::TrackerConfig config;
+		config.reframe_iou = reframe_iou;
+		std::string error;
+		ASSERT_TRUE(tracker_.configure(config, model_, detector_, frames_[0].width,
+					       frames_[0].height, error))
+			<< error;
+		ASSERT_TRUE(run(0).face);
+		const algo::FrameResult second = run(1);
+		ASSERT_EQ(second.state, algo::TrackState::Tracked);
+		const algo::RectI flipped = shrunk(second.face_box, 0.17);
+		tracker_.verify(1, &flipped, 1);
+		const algo::FrameResult third = run(2);
+		ASSERT_EQ(third.state, algo::TrackState::Tracked);
+		const long width_change = std::labs(third.face_box.width() - second.face_box.width());
+		std::printf("reframe_iou %.1f: box width %ld -> %ld px, reframed %llu\n", reframe_iou,
+			    second.face_box.width(), third.face_box.width(),
+			    static_cast<unsigned long long>(tracker_.verifications_reframed()));
+		if (reframe_iou < 1.0) {
+			EXPECT_LE(width_change, 2) << "kept the followed framing";
+			EXPECT_EQ(tracker_.verifications_reframed(), 0u);
+			// A detection that overlaps less takes the box.
+			const algo::RectI far = shrunk(third.face_box, 0.4);
+			tracker_.verify(2, &far, 1);
+			const algo::FrameResult fourth = run(3);
+			EXPECT_LT(fourth.face_box.width(), third.face_box.width() * 0.75);
+			EXPECT_EQ(tracker_.verifications_reframed(), 1u);
+		} else {
+			EXPECT_GE(width_change, long(0.15 * double(second.face_box.width())))
+				<< "took the detector's framing";
+			EXPECT_EQ(tracker_.verifications_reframed(), 1u);
+		}
+		EXPECT_EQ(tracker_.losses(), 0u);
+		tracker_ = algo::Tracker();
+	}
+	algo::TrackerConfig bad;
+	bad.reframe_iou = 0.2;
+	std::string error;
+	EXPECT_FALSE(tracker_.configure(bad, model_, detector_, frames_[0].width,
+					frames_[0].height, error));
+	EXPECT_NE(error.find("reframe_iou"), std::string::npos) << error;
+}
+
 TEST_F(TrackerTest, AnotherFaceButNotOursDropsTheFace)
 {
 	ASSERT_TRUE(run(0).face);
