@@ -38,8 +38,8 @@ struct TrackerConfig {
 	// A verification gives the followed box the detector's framing only when
 	// the two overlap (intersection over union) less than this. The
 	// detector's box of a still face can flip between framings (on the
-	// pointer recordings two, 17 % apart in width), and each flip moves every
-	// landmark (docs/POINTER.md, "Re-framing"). 1: on every verification.
+	// pointer recordings two, 17 % apart in width), and each flip moves the
+	// landmarks (docs/POINTER.md, "Re-framing"). 1: on every verification.
 	double reframe_iou = 1.0;
 	HeadPoseConfig head_pose;
 };
