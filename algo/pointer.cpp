@@ -143,7 +143,7 @@ bool fit_pointer_map(const Angles *measured, const Angles *target, int n, Calibr
 		     PointerFit &fit, std::string &error)
 {
 	const bool bilinear = model == CalibrationModel::Bilinear;
-	const int min_n = bilinear ? 5 : 3;
+	const int min_n = min_fit_targets(model);
 	if (n < min_n) {
 		error = std::string("an ") + (bilinear ? "bilinear" : "affine") + " fit needs at least " +
 			std::to_string(min_n) + " fixations, got " + std::to_string(n);
@@ -508,7 +508,6 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 		if (status_.skipped < config_.max_skipped) {
 			++status_.skipped;
 			status_.skipped_targets |= std::uint32_t(1) << index;
-			collected_[index].skipped = true;
 		} else {
 			std::snprintf(status_.reason, sizeof(status_.reason),
 				      "target %d: %d fixation samples after %d retries, need %d "
@@ -527,7 +526,7 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 
 int Calibrator::outlier(const Angles *measured, const Angles *target, int n)
 {
-	const int min_n = config_.model == CalibrationModel::Bilinear ? 5 : 3;
+	const int min_n = min_fit_targets(config_.model);
 	// Two targets out of the layout leave a side of the screen to
 	// extrapolation: with one skipped, none is taken out.
 	if (!(config_.outlier_factor > 0.0) || n < config_.targets || n - 1 < min_n + 2)
@@ -574,9 +573,9 @@ bool Calibrator::finish()
 	std::array<int, kMaxCalibrationTargets + kMaxValidationTargets> kept_index;
 	int kept = 0, kept_calibration = 0;
 	for (int i = 0; i < status_.total; ++i) {
-		const Collected &c = collected_[i];
-		if (c.skipped)
+		if (status_.skipped_targets & (std::uint32_t(1) << i))
 			continue;
+		const Collected &c = collected_[i];
 		measured[kept] = { c.measured_sum.yaw / c.n, c.measured_sum.pitch / c.n };
 		target[kept] = { c.target_sum.yaw / c.n, c.target_sum.pitch / c.n };
 		origin[kept] = { c.origin_sum[0] / c.n, c.origin_sum[1] / c.n, c.origin_sum[2] / c.n };

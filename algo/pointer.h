@@ -68,6 +68,11 @@ Angles apply_fit(const PointerFit &fit, const Angles &measured);
 // measured fixations.
 bool fit_pointer_map(const Angles *measured, const Angles *target, int n, CalibrationModel model,
 		     PointerFit &fit, std::string &error);
+// The fewest fixations fit_pointer_map() takes for model.
+constexpr int min_fit_targets(CalibrationModel model)
+{
+	return model == CalibrationModel::Bilinear ? 5 : 3;
+}
 
 // Calibration file text (docs/POINTER.md). parse: false with error
 // "line N: what" (the caller prefixes the file name).
@@ -159,7 +164,6 @@ public:
 private:
 	struct Collected {
 		int n = 0;
-		bool skipped = false;
 		Angles measured_sum;
 		Angles target_sum;
 		std::array<double, 3> origin_sum{};
