@@ -427,6 +427,24 @@ void Calibrator::start(std::int64_t t_ns)
 	begin_target(0, t_ns);
 }
 
+void Calibrator::start_drift(std::int64_t t_ns, const PointerFit &current)
+{
+	status_ = CalibrationStatus();
+	status_.drift = true;
+	status_.total = 1;
+	fit_ = PointerFit();
+	drift_base_ = current;
+	if (!current.valid || current.source != source_) {
+		status_.state = CalibrationState::Failed;
+		std::snprintf(status_.reason, sizeof(status_.reason),
+			      "a drift correction needs a %s calibration to correct: run a full one",
+			      pointer_source_name(source_));
+		return;
+	}
+	status_.state = CalibrationState::Running;
+	begin_target(0, t_ns);
+}
+
 void Calibrator::cancel()
 {
 	if (running())
@@ -451,9 +469,9 @@ void Calibrator::fail(const char *why)
 std::array<double, 2> Calibrator::target_px() const
 {
 	const int i = std::max(status_.target, 0);
-	const std::array<double, 2> t = i < config_.targets
-						? calibration_target(config_, i)
-						: validation_target(config_, i - config_.targets);
+	const std::array<double, 2> t = status_.drift       ? std::array<double, 2>{ 0.5, 0.5 }
+					: i < config_.targets ? calibration_target(config_, i)
+							      : validation_target(config_, i - config_.targets);
 	return { t[0] * screen_.width_px, t[1] * screen_.height_px };
 }
 
@@ -505,7 +523,8 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 			begin_target(index, t_ns);
 			return false;
 		}
-		if (status_.skipped < config_.max_skipped) {
+		// A drift correction has its one target only.
+		if (!status_.drift && status_.skipped < config_.max_skipped) {
 			++status_.skipped;
 			status_.skipped_targets |= std::uint32_t(1) << index;
 		} else {
@@ -521,7 +540,28 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 		begin_target(index + 1, t_ns);
 		return false;
 	}
-	return finish();
+	return status_.drift ? finish_drift() : finish();
+}
+
+bool Calibrator::finish_drift()
+{
+	const Collected &c = collected_[0];
+	const Angles measured{ c.measured_sum.yaw / c.n, c.measured_sum.pitch / c.n };
+	const Angles target{ c.target_sum.yaw / c.n, c.target_sum.pitch / c.n };
+	const Angles mapped = apply_fit(drift_base_, measured);
+	// A constant added to the map's output: exact for affine and bilinear.
+	PointerFit fit = drift_base_;
+	fit.yaw[0] += target.yaw - mapped.yaw;
+	fit.pitch[0] += target.pitch - mapped.pitch;
+	fit_ = fit;
+	status_.state = CalibrationState::Done;
+	status_.drift_deg = angle_deg(angles_direction(mapped), angles_direction(target));
+	status_.fit_rms_deg = fit.fit_rms_deg;
+	status_.validation_deg = fit.validation_deg;
+	status_.validation_px = fit.validation_px;
+	status_.good = (fit.validation_deg >= 0.0 ? fit.validation_deg : fit.fit_rms_deg) <=
+		       config_.good_deg;
+	return true;
 }
 
 int Calibrator::outlier(const Angles *measured, const Angles *target, int n)

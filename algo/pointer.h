@@ -140,6 +140,10 @@ struct CalibrationStatus {
 	double fit_rms_deg = 0.0;
 	double validation_deg = -1.0;
 	double validation_px = -1.0;
+	// A drift correction (start_drift()): one target at the screen centre
+	// moves the fit in use by the offset found there.
+	bool drift = false;
+	double drift_deg = 0.0;            // the offset taken out
 	bool good = false;                 // validated and validation_deg <= good_deg
 	char reason[120] = {};             // why it failed
 };
@@ -152,6 +156,14 @@ public:
 	void configure(const CalibrationConfig &config, const ScreenGeometry &screen,
 		       PointerSource source);
 	void start(std::int64_t t_ns);
+	// A drift correction of current (valid, of this source): the user looks
+	// at the screen centre for one target's settle and collect time, and the
+	// fit's constant terms take the offset between where it maps that
+	// fixation and the centre. Posture changes after a calibration move the
+	// gaze pointer by about an offset (docs/POINTER.md, "The head moved after the
+	// calibration"); this takes it out in one target instead of all of them.
+	// Fails at once (status reason) without such a fit.
+	void start_drift(std::int64_t t_ns, const PointerFit &current);
 	void cancel();
 	bool running() const { return status_.state == CalibrationState::Running; }
 	// One frame; returns true on the frame the calibration ends (Done or Failed).
@@ -175,12 +187,14 @@ private:
 	// error marks it an outlier, or -1.
 	int outlier(const Angles *measured, const Angles *target, int n);
 	bool finish();
+	bool finish_drift();
 
 	CalibrationConfig config_;
 	ScreenGeometry screen_;
 	PointerSource source_ = PointerSource::Gaze;
 	CalibrationStatus status_;
 	PointerFit fit_;
+	PointerFit drift_base_;            // the fit a drift correction moves
 	std::int64_t target_start_ns_ = 0;
 	int retry_ = 0;
 	bool have_last_ = false;

@@ -440,6 +440,8 @@ const std::vector<Key> &keys()
 		{ "pointer", "calibrate_on_start", boolean([](Config &c, bool v) { c.pointer.calibrate_on_start = v; }) },
 		{ "pointer", "calibrate_field", field_name([](Config &c, const std::string &v) { c.pointer.calibrate_field = v; }) },
 		{ "pointer", "calibrate_on_button", boolean([](Config &c, bool v) { c.pointer.calibrate_on_button = v; }) },
+		{ "pointer", "drift_on_start", boolean([](Config &c, bool v) { c.pointer.drift_on_start = v; }) },
+		{ "pointer", "drift_field", field_name([](Config &c, const std::string &v) { c.pointer.drift_field = v; }) },
 		{ "pointer", "calibration_model", string([](Config &c, const std::string &v, std::string &why) {
 			  if (!algo::parse_calibration_model(v, c.pointer.calibration.model)) {
 				  why = "must be \"affine\" or \"bilinear\", not \"" + v + "\"";

@@ -423,9 +423,22 @@ int run_daemon(const Config &initial_config, RunSummary &summary,
 		notifier.reload_done();
 		return outcome;
 	});
-	control.set_calibrate_handler([&](const std::string &, std::string &message) {
+	control.set_calibrate_handler([&](const std::string &argument, std::string &message) {
 		if (!pointer->enabled()) {
 			message = "the pointer is off ([pointer] enabled = false)";
+			return false;
+		}
+		if (argument == "drift") {
+			if (!pointer->fit().valid) {
+				message = "no calibration to correct: run `gazectl calibrate` first";
+				return false;
+			}
+			pointer->start_drift();
+			message = "drift correction starts on the next frame: look at the centre target";
+			return true;
+		}
+		if (!argument.empty()) {
+			message = "calibrate takes no argument or \"drift\", not \"" + argument + "\"";
 			return false;
 		}
 		pointer->start_calibration();

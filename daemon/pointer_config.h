@@ -16,6 +16,10 @@ struct PointerSettings {
 	bool calibrate_on_start = false;       // start a calibration on the first frame
 	std::string calibrate_field;           // a result field whose rising edge starts one
 	bool calibrate_on_button = false;      // the [gpio] button starts one
+	// A drift correction (algo::Calibrator::start_drift()): one target at
+	// the screen centre re-centres the calibration in use.
+	bool drift_on_start = false;           // on the first frame, when a calibration is loaded
+	std::string drift_field;               // a result field whose rising edge starts one
 };
 
 } // namespace gazed::daemon

@@ -68,6 +68,12 @@ bool PointerOutput::configure(const PointerSettings &settings, const algo::Scree
 			settings.calibrate_field + "\"";
 		return false;
 	}
+	has_drift_field_ = !settings.drift_field.empty();
+	if (has_drift_field_ && !parse_result_field(settings.drift_field, drift_field_)) {
+		error = "key 'pointer.drift_field': names no result field: \"" +
+			settings.drift_field + "\"";
+		return false;
+	}
 	if (!settings.enabled || settings.calibration_file.empty())
 		return true;
 	std::ifstream probe(settings.calibration_file);
@@ -107,6 +113,11 @@ bool PointerOutput::reconfigure(const PointerSettings &settings, const algo::Scr
 			settings.calibrate_field + "\"";
 		return false;
 	}
+	if (!settings.drift_field.empty() && !parse_result_field(settings.drift_field, field)) {
+		error = "key 'pointer.drift_field': names no result field: \"" +
+			settings.drift_field + "\"";
+		return false;
+	}
 	const algo::ScreenGeometry &a = screen_, &b = screen;
 	const bool same_screen =
 		std::tie(a.width_mm, a.height_mm, a.width_px, a.height_px, a.centre_mm, a.tilt_deg) ==
@@ -144,13 +155,19 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 	if (!settings_.enabled)
 		return;
 	bool start = start_requested_.exchange(false) || (first_frame_ && settings_.calibrate_on_start);
+	bool drift = drift_requested_.exchange(false) || (first_frame_ && settings_.drift_on_start);
 	first_frame_ = false;
-	if (has_field_) {
+	const auto rising = [&](ResultField field, bool &was_on) {
 		bool valid = false;
-		const bool on = result_field_value(result, field_, valid) >= 0.5 && valid;
-		start = start || (on && !field_was_on_);
-		field_was_on_ = on;
-	}
+		const bool on = result_field_value(result, field, valid) >= 0.5 && valid;
+		const bool edge = on && !was_on;
+		was_on = on;
+		return edge;
+	};
+	if (has_field_)
+		start = rising(field_, field_was_on_) || start;
+	if (has_drift_field_)
+		drift = rising(drift_field_, drift_field_was_on_) || drift;
 	if (settings_.calibrate_on_button && button_presses > button_presses_)
 		start = true;
 	button_presses_ = button_presses;
@@ -159,13 +176,30 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 		GAZED_LOG_INFO("pointer: calibration started (%d + %d targets)",
 			       calibrator_.status().total - settings_.calibration.validation_targets,
 			       settings_.calibration.validation_targets);
+	} else if (drift && !calibrator_.running()) {
+		// A full calibration asked on the same frame wins.
+		calibrator_.start_drift(result.t_ns, pointer_.fit());
+		if (calibrator_.running())
+			GAZED_LOG_INFO("pointer: drift correction started: look at the centre target");
+		else
+			GAZED_LOG_WARN("pointer: drift correction not started: %s",
+				       calibrator_.status().reason);
 	}
 
 	if (calibrator_.running() &&
 	    calibrator_.update(result.t_ns, algo::pointer_ray(result, settings_.pointer.source))) {
 		const algo::CalibrationStatus &s = calibrator_.status();
 		++calibrations_;
-		if (s.state == algo::CalibrationState::Done) {
+		if (s.state == algo::CalibrationState::Done && s.drift) {
+			pointer_.set_fit(calibrator_.fit());
+			GAZED_LOG_INFO("pointer: drift correction done: the calibration moved by %.2f deg "
+				       "(%d samples rejected)",
+				       s.drift_deg, s.rejected_samples);
+			std::string error;
+			if (!settings_.calibration_file.empty() &&
+			    !save_fit(settings_.calibration_file, calibrator_.fit(), error))
+				GAZED_LOG_ERROR("pointer: %s", error.c_str());
+		} else if (s.state == algo::CalibrationState::Done) {
 			pointer_.set_fit(calibrator_.fit());
 			GAZED_LOG_INFO("pointer: calibration done: %s fit %.2f deg RMS, validation "
 				       "%.2f deg / %.1f px, %s (%d retries, %d targets skipped, %d samples "
@@ -187,8 +221,8 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 				GAZED_LOG_ERROR("pointer: %s", error.c_str());
 		} else {
 			++failures_;
-			GAZED_LOG_WARN("pointer: calibration failed: %s; keeping the previous mapping",
-				       s.reason);
+			GAZED_LOG_WARN("pointer: %s failed: %s; keeping the previous mapping",
+				       s.drift ? "drift correction" : "calibration", s.reason);
 		}
 	}
 	std::array<double, 2> target;

@@ -87,9 +87,9 @@ bool same(const PointerSettings &a, const PointerSettings &b)
 	const algo::CalibrationConfig &c = a.calibration, &d = b.calibration;
 	return same(p.filter, q.filter) &&
 	       std::tie(a.enabled, a.calibration_file, a.calibrate_on_start, a.calibrate_field,
-			a.calibrate_on_button) ==
+			a.calibrate_on_button, a.drift_on_start, a.drift_field) ==
 		       std::tie(b.enabled, b.calibration_file, b.calibrate_on_start, b.calibrate_field,
-				b.calibrate_on_button) &&
+				b.calibrate_on_button, b.drift_on_start, b.drift_field) &&
 	       std::tie(p.source, p.fixation_radius_px, p.fixation_frames, p.dead_zone_px,
 			p.dwell_s, p.dwell_radius_px, p.click_s, p.joystick_source, p.joystick_gain,
 			p.joystick_dead_zone_deg) ==

@@ -73,4 +73,30 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       RESOURCE_LOCK pointer_still_runs)
   endforeach()
   gazed_known_failing(pointer_scenario_gaze_still_pointing "lag 0.58 s, limit 0.25 s (test fixations 43.5 / 84.5 px and jitter 6.1 px within; 10 of 13 seeds within every limit)")
+  # The same still-head calibration, then the head turned by 5 deg yaw and
+  # -3 deg pitch for the test fixations (a user who settles differently
+  # after calibrating; docs/POINTER.md, "Drift correction"):
+  # - _moved_fixations: the calibration alone, known-failing (the gaze
+  #   pointer moves with the head pose);
+  # - _drift_pointing: a second recording from the turned head that starts
+  #   with the calibration and a drift correction (drift_on_start, one
+  #   target at the centre): every pointing limit.
+  set(pointer_moved_dir ${PROJECT_BINARY_DIR}/pointer_scenario_moved)
+  add_test(NAME pointer_scenario_moved_sequence
+    COMMAND pointer_scenario make ${pointer_moved_dir} 5 moved 5 -3)
+  set_tests_properties(pointer_scenario_moved_sequence PROPERTIES LABELS scenario
+    FIXTURES_SETUP pointer_moved_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  foreach(variant moved_fixations drift_pointing)
+    if(variant STREQUAL "moved_fixations")
+      set(run gaze fixations)
+    else()
+      set(run gaze-drift all)
+    endif()
+    add_test(NAME pointer_scenario_gaze_${variant}
+      COMMAND pointer_scenario run ${pointer_moved_dir} ${run})
+    set_tests_properties(pointer_scenario_gaze_${variant} PROPERTIES LABELS scenario
+      FIXTURES_REQUIRED pointer_moved_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
+      ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes};GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
+  endforeach()
+  gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 121.6 / 160.1 px, limits 60 / 100 px, after a head turn of 5 / -3 deg (the drift correction: _drift_pointing)")
 endif()

@@ -12,7 +12,12 @@
 # Each seed's recordings take about 500 MB of OUT_DIR (250 MB for a still head).
 # GAZED_POINTER_SOURCE=gaze runs the gaze pointer (its recording needs
 # ../shared/data); head by default. GAZED_POINTER_HEAD=still makes the gaze
-# recordings with a head that does not follow the targets (gaze only).
+# recordings with a head that does not follow the targets (gaze only);
+# GAZED_POINTER_HEAD=moved the still calibration, then the test fixations with
+# the head turned by GAZED_POINTER_TURN="YAW PITCH" degrees (default "10 -6"),
+# and GAZED_POINTER_SOURCE=gaze-drift (moved only) re-centres the calibration on
+# the turned head first (drift_on_start; docs/POINTER.md, "The head moved after
+# the calibration"), the "moved" column giving by how much.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD_DIR=${1:-build/default}
@@ -21,16 +26,22 @@ shift $(( $# < 2 ? $# : 2 ))
 SEEDS=("$@")
 SOURCE=${GAZED_POINTER_SOURCE:-head}
 case "$SOURCE" in
-head | gaze) ;;
-*) echo "eval-pointer-seeds: GAZED_POINTER_SOURCE must be head or gaze, not '$SOURCE'" >&2; exit 2 ;;
+head | gaze | gaze-drift) ;;
+*) echo "eval-pointer-seeds: GAZED_POINTER_SOURCE must be head, gaze or gaze-drift, not '$SOURCE'" >&2; exit 2 ;;
 esac
 HEAD=${GAZED_POINTER_HEAD:-follow}
 case "$HEAD" in
 follow) STILL=() ;;
 still) STILL=(still)
 	[ "$SOURCE" = gaze ] || { echo "eval-pointer-seeds: GAZED_POINTER_HEAD=still needs GAZED_POINTER_SOURCE=gaze" >&2; exit 2; } ;;
-*) echo "eval-pointer-seeds: GAZED_POINTER_HEAD must be follow or still, not '$HEAD'" >&2; exit 2 ;;
+moved) read -r -a TURN <<< "${GAZED_POINTER_TURN:-10 -6}"
+	[ ${#TURN[@]} -eq 2 ] || { echo "eval-pointer-seeds: GAZED_POINTER_TURN must be \"YAW PITCH\", not '${GAZED_POINTER_TURN}'" >&2; exit 2; }
+	STILL=(moved "${TURN[@]}")
+	[ "$SOURCE" != head ] || { echo "eval-pointer-seeds: GAZED_POINTER_HEAD=moved needs a gaze source" >&2; exit 2; } ;;
+*) echo "eval-pointer-seeds: GAZED_POINTER_HEAD must be follow, still or moved, not '$HEAD'" >&2; exit 2 ;;
 esac
+[ "$SOURCE" != gaze-drift ] || [ "$HEAD" = moved ] ||
+	{ echo "eval-pointer-seeds: GAZED_POINTER_SOURCE=gaze-drift needs GAZED_POINTER_HEAD=moved" >&2; exit 2; }
 [ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10 11 12 13 14)
 cmake --build "$BUILD_DIR" --target gazed gazed-make-sequence pointer_scenario > /dev/null
 mkdir -p "$OUT"
@@ -38,7 +49,7 @@ mkdir -p "$OUT"
 # One figure of a run's log: the number before the unit on the line that names it.
 figure() { grep -F "$2" "$1" | awk '{ for (i = 1; i < NF; ++i) if ($(i + 1) == "limit") { print $(i - 1); exit } }'; }
 
-printf '%-5s %-9s %-10s %-10s %-10s %-8s %s\n' seed valid_px fix_mean fix_max jitter_px lag_s result
+printf '%-5s %-9s %-10s %-10s %-10s %-8s %-9s %s\n' seed valid_px fix_mean fix_max jitter_px lag_s moved_deg result
 passed=0
 for seed in "${SEEDS[@]}"; do
 	dir="$OUT/seed$seed"
@@ -47,12 +58,13 @@ for seed in "${SEEDS[@]}"; do
 	result=pass
 	"$BUILD_DIR/tests/pointer_scenario" run "$dir" "$SOURCE" > "$dir.log" 2>&1 || result=FAIL
 	[ "$result" = pass ] && passed=$((passed + 1))
-	printf '%-5s %-9s %-10s %-10s %-10s %-8s %s\n' "$seed" \
+	moved=$(grep -o 'drift correction done: the calibration moved by [0-9.]*' "$dir.log" | awk '{ print $NF }')
+	printf '%-5s %-9s %-10s %-10s %-10s %-8s %-9s %s\n' "$seed" \
 		"$(figure "$dir.log" "validation error (px)")" \
 		"$(figure "$dir.log" "fixation error, mean")" \
 		"$(figure "$dir.log" "fixation error, max")" \
 		"$(figure "$dir.log" "jitter during fixations")" \
-		"$(figure "$dir.log" "lag after a target change")" "$result"
+		"$(figure "$dir.log" "lag after a target change")" "${moved:--}" "$result"
 done
 echo "eval-pointer-seeds: $SOURCE pointer ($HEAD head) within every limit on $passed of ${#SEEDS[@]} seeds" \
      "(limits: validation 75 px, test fixations 60 px mean / 100 px max, jitter 8 px, lag 0.25 s)"

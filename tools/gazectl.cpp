@@ -31,7 +31,7 @@ void usage(std::FILE *out)
 		"usage: gazectl [--socket PATH] [--json] [--timeout SECONDS] COMMAND\n"
 		"commands:\n"
 		"  status                  frame rate, latency, tracking, calibration, counters\n"
-		"  calibrate [ARGS]        start the pointer calibration (where the build has one)\n"
+		"  calibrate [drift]       start the pointer calibration; drift: re-centre the one in use\n"
 		"  profile NAME            switch to the user profile NAME (PROFILES_DIR/NAME.toml),\n"
 		"                          applied as a reload is\n"
 		"  reload                  reload the config file and the active profile (as SIGHUP):\n"

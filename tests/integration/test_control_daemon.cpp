@@ -547,7 +547,8 @@ TEST_F(ControlDaemon, RecordOneSecondMakesAReplayableRecording)
 	EXPECT_NE(r.err.find("max_record_seconds = 10"), std::string::npos) << r.err;
 }
 
-// calibrate starts the pointer's calibration; with the pointer off it says so.
+// calibrate starts the pointer's calibration; with the pointer off it says
+// so, and so does calibrate drift without a calibration to correct.
 TEST_F(ControlDaemon, CalibrateStartsThePointerCalibration)
 {
 	CommandResult r = ctl("calibrate");
@@ -557,6 +558,17 @@ TEST_F(ControlDaemon, CalibrateStartsThePointerCalibration)
 
 	r = ctl("profile pointer");
 	ASSERT_EQ(r.exit_code, 0) << r.err;
+	// A drift correction needs a calibration to re-centre; a word other
+	// than "drift" is refused by name.
+	r = ctl("calibrate drift");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("no calibration to correct"), std::string::npos) << r.err;
+	r = ctl("calibrate 9 points");
+	EXPECT_EQ(r.exit_code, 1);
+	EXPECT_NE(r.err.find("calibrate takes no argument or \"drift\", not \"9 points\""),
+		  std::string::npos)
+		<< r.err;
+	EXPECT_EQ(status()["calibration"]["state"].get<std::string>(), "none");
 	r = ctl("calibrate");
 	EXPECT_EQ(r.exit_code, 0) << r.err;
 	std::string state;

@@ -4,22 +4,32 @@
 // the calibration residual it reports, the pointer's accuracy on the test
 // fixations, its jitter during fixations and its lag after target changes.
 //
-//   pointer_scenario make DIR [SEED [still]]
+//   pointer_scenario make DIR [SEED [still|moved|follow-moved [YAW PITCH]]]
 //                                        write DIR/pointer.gzrec (+ truth) for the
 //                                        head and DIR/pointer-gaze.gzrec for the
 //                                        gaze; the sensor noise's seed, 5 by
 //                                        default (the ctest recordings), others
 //                                        for tools/eval-pointer-seeds.sh. still:
 //                                        the head does not follow the targets
-//                                        (a user who cannot move it), gaze only
+//                                        (a user who cannot move it), gaze only;
+//                                        moved: still for the calibration, then
+//                                        turned by YAW, PITCH deg (10, -6) and held
+//                                        for the test fixations (a user who settles
+//                                        differently after calibrating), gaze only;
+//                                        follow-moved: the same after a calibration
+//                                        the head follows
 //   pointer_scenario wiring DIR          calibration shown, saved, reloaded
-//   pointer_scenario run DIR head|gaze [calibration|pointing|fixations]
+//   pointer_scenario run DIR head|gaze|gaze-drift [calibration|pointing|fixations]
 //                                        run gazed on it and check the limits:
 //                                        the calibration's (it completed, its
 //                                        validation error), the pointing's
 //                                        (test fixation error, jitter, lag),
 //                                        the test fixations' error alone, or
-//                                        the first two (the default)
+//                                        the first two (the default); gaze-drift
+//                                        (after make ... moved): the gaze run's
+//                                        calibration re-centred (drift_on_start) on
+//                                        DIR/pointer-gaze-drift.gzrec, whose test
+//                                        fixations are checked
 //
 // Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
 // model). Every figure is printed. For experiments, GAZED_SCENARIO_TRACKER_KEYS,
@@ -75,6 +85,12 @@ constexpr int kMaxSkipped = 2;
 // The user's head-pointer gain: head offset (deg) per screen fraction. Not
 // the geometric one: the calibration has to find it.
 constexpr double kYawPerScreen = -28.0, kPitchPerScreen = 18.0;
+// The moved-head recording's head pose for its test fixations by default
+// (deg, from the calibration's).
+constexpr double kMovedYaw = 10.0, kMovedPitch = -6.0;
+// The drift recording's centre fixation before its test fixations: one
+// target's settle and collect, and a margin for the gesture's frame.
+constexpr double kDriftHold = kSettle + kCollect + 0.2;
 // [tracker] landmark_inits of the head run: 9 averaged landmark predictions.
 constexpr int kHeadLandmarkInits = 9;
 // [pointer] fixation_radius_px of the head run, as README's head pointer
@@ -99,19 +115,32 @@ algo::CalibrationConfig calibration()
 	return c;
 }
 
+enum class Head { Following, Still, Moved };
+
+// What the head does during the calibration and during the test fixations.
+struct HeadScript {
+	Head calibration = Head::Following;
+	Head tests = Head::Following;
+	double moved_yaw = kMovedYaw, moved_pitch = kMovedPitch;   // Head::Moved, deg
+};
+
 // One step of the script: look (eyes) at a screen fraction and point the
-// head there, or keep it still.
-std::string move_to(const std::array<double, 2> &f, double hold, bool still_head)
+// head there, keep it still, or hold it at the moved pose.
+std::string move_to(const std::array<double, 2> &f, double hold, Head head, const HeadScript &script)
 {
 	const algo::ScreenGeometry s = screen();
 	const auto p = algo::screen_pixel_to_camera(s, f[0] * s.width_px, f[1] * s.height_px);
+	const double yaw = head == Head::Following ? kYawPerScreen * (f[0] - 0.5)
+			   : head == Head::Moved   ? script.moved_yaw
+						   : 0.0;
+	const double pitch = head == Head::Following ? kPitchPerScreen * (f[1] - 0.5)
+			     : head == Head::Moved   ? script.moved_pitch
+						     : 0.0;
 	char text[300];
 	std::snprintf(text, sizeof(text),
 		      "saccade x=%.1f y=%.1f z=%.1f dur=0.05\nhead yaw=%.2f pitch=%.2f dur=%.2f\n"
 		      "fixate dur=%.3f\n",
-		      p[0], p[1], p[2], still_head ? 0.0 : kYawPerScreen * (f[0] - 0.5),
-		      still_head ? 0.0 : kPitchPerScreen * (f[1] - 0.5), kHeadRamp,
-		      hold - 0.05 - kHeadRamp);
+		      p[0], p[1], p[2], yaw, pitch, kHeadRamp, hold - 0.05 - kHeadRamp);
 	return text;
 }
 
@@ -127,8 +156,10 @@ int make_recording(const std::string &tool, const std::string &photo, const std:
 	return r.exit_code == 0 ? 0 : 1;
 }
 
-int make(const std::string &dir, int seed, bool still_head)
+int make(const std::string &dir, int seed, const HeadScript &head)
 {
+	// The head pointer needs a head that follows the targets throughout.
+	const bool still_head = head.calibration != Head::Following || head.tests != Head::Following;
 	const std::string tool = std::string(GAZED_BINARY_DIR) + "/tools/gazed-make-sequence";
 	if (!std::filesystem::exists(kPhoto) || !std::filesystem::exists(tool)) {
 		std::printf("skipped: %s or %s missing\n", kPhoto, tool.c_str());
@@ -139,11 +170,11 @@ int make(const std::string &dir, int seed, bool still_head)
 			     std::to_string(seed) + "\n";
 	const algo::CalibrationConfig c = calibration();
 	for (int i = 0; i < kTargets; ++i)
-		script += move_to(algo::calibration_target(c, i), kSettle + kCollect, still_head);
+		script += move_to(algo::calibration_target(c, i), kSettle + kCollect, head.calibration, head);
 	for (int i = 0; i < kValidation; ++i)
-		script += move_to(algo::validation_target(c, i), kSettle + kCollect, still_head);
+		script += move_to(algo::validation_target(c, i), kSettle + kCollect, head.calibration, head);
 	for (const auto &t : kTests)
-		script += move_to(t, kTestHold, still_head);
+		script += move_to(t, kTestHold, head.tests, head);
 	// The head pointer needs the head to move: no head recording for a still head.
 	std::filesystem::remove(dir + "/pointer.gzrec");
 	if (!still_head && make_recording(tool, kPhoto, script, dir + "/pointer") != 0)
@@ -154,7 +185,19 @@ int make(const std::string &dir, int seed, bool still_head)
 		std::printf("the gaze recording is skipped: %s is absent\n", gaze_photo.c_str());
 		return 0;
 	}
-	return make_recording(tool, gaze_photo, script, dir + "/pointer-gaze");
+	if (make_recording(tool, gaze_photo, script, dir + "/pointer-gaze") != 0)
+		return 1;
+	// The moved head's drift recording: turned from the start, the centre
+	// target, then the same test fixations.
+	std::filesystem::remove(dir + "/pointer-gaze-drift.gzrec");
+	if (head.tests != Head::Moved)
+		return 0;
+	std::string drift = std::string("fps 30\nsize 640 480\n") + kLidsFollow + "\nseed " +
+			    std::to_string(seed) + "\n" +
+			    move_to({ 0.5, 0.5 }, kDriftHold, Head::Moved, head);
+	for (const auto &t : kTests)
+		drift += move_to(t, kTestHold, Head::Moved, head);
+	return make_recording(tool, gaze_photo, drift, dir + "/pointer-gaze-drift");
 }
 
 bool number_after(const std::string &line, const std::string &key, double &value)
@@ -179,16 +222,26 @@ int check(bool ok, const char *what, double value, double limit, const char *uni
 	return ok ? 0 : 1;
 }
 
-int run(const std::string &dir, const std::string &source, const std::string &checks)
+// gaze-drift: the gaze run, then a second gazed on DIR/pointer-gaze-drift.gzrec
+// that starts with the first one's calibration and a drift correction
+// (drift_on_start); its test fixations are checked.
+int run(const std::string &dir, const std::string &run_source, const std::string &checks)
 {
+	const bool drift = run_source == "gaze-drift";
+	const std::string source = drift ? "gaze" : run_source;
 	const std::string rec = dir + (source == "head" ? "/pointer.gzrec" : "/pointer-gaze.gzrec");
+	if (drift && !std::filesystem::exists(dir + "/pointer-gaze-drift.gzrec")) {
+		std::printf("skipped: %s/pointer-gaze-drift.gzrec missing (make DIR SEED moved)\n",
+			    dir.c_str());
+		return 77;
+	}
 	if (!std::filesystem::exists(rec)) {
 		std::printf("skipped: %s missing (the make step was skipped, or for the gaze "
 			    "%s%s is absent)\n", rec.c_str(), GAZED_SHARED_DATA, kGazePhoto);
 		return 77;
 	}
 	// Its own folder per check set: ctest may run two at once.
-	const std::string out = dir + "/" + source + (checks == "all" ? "" : "-" + checks);
+	const std::string out = dir + "/" + run_source + (checks == "all" ? "" : "-" + checks);
 	std::filesystem::create_directories(out);
 	std::filesystem::remove(out + "/calibration.txt");
 	// A head pointer is set up with the averaged landmarks held on one box
@@ -198,44 +251,50 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 	const char *tracker_keys = std::getenv("GAZED_SCENARIO_TRACKER_KEYS");
 	const char *pointer_keys = std::getenv("GAZED_SCENARIO_POINTER_KEYS");
 	const char *eyes_keys = std::getenv("GAZED_SCENARIO_EYES_KEYS");
-	std::ofstream config(out + "/gazed.toml");
-	// A head setting that the experiment's keys give is theirs.
-	auto unless_given = [](const char *keys, const std::string &line) {
-		const std::string key = line.substr(0, line.find(' '));
-		return keys && std::string(keys).find(key) != std::string::npos ? std::string()
-										  : line + "\n";
+	// The config of one gazed run in out; start: how its pointer begins.
+	const auto write_config = [&](const std::string &out, const char *start) {
+		std::ofstream config(out + "/gazed.toml");
+		// A head setting that the experiment's keys give is theirs.
+		auto unless_given = [](const char *keys, const std::string &line) {
+			const std::string key = line.substr(0, line.find(' '));
+			return keys && std::string(keys).find(key) != std::string::npos ? std::string()
+											  : line + "\n";
+		};
+		config << "[tracker]\n";
+		if (head)
+			config << unless_given(tracker_keys,
+					       "landmark_inits = " + std::to_string(kHeadLandmarkInits))
+			       << unless_given(tracker_keys, "box_hold_px = " + std::to_string(kHeadBoxHold));
+		config << (tracker_keys ? tracker_keys : "") << "\n[pointer]\nenabled = true\nsource = \""
+		       << source << "\"\n" << start << "\ncalibration_file = \"" << out
+		       << "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
+		       << kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
+		       << int(kCollect * 1000) << "\nmin_samples = " << kMinSamples
+		       << "\nmax_retries = 0\nmax_skipped = " << kMaxSkipped << "\n";
+		if (head)
+			config << unless_given(pointer_keys, "fixation_radius_px = " +
+								     std::to_string(kHeadFixationRadius))
+			       << unless_given(pointer_keys, std::string("calibration_model = \"") +
+								     kHeadCalibrationModel + "\"");
+		config << (pointer_keys ? pointer_keys : "") << "\n";
+		if (eyes_keys)
+			config << "[eyes]\n" << eyes_keys << "\n";
 	};
-	config << "[tracker]\n";
-	if (head)
-		config << unless_given(tracker_keys,
-				       "landmark_inits = " + std::to_string(kHeadLandmarkInits))
-		       << unless_given(tracker_keys, "box_hold_px = " + std::to_string(kHeadBoxHold));
-	config << (tracker_keys ? tracker_keys : "") << "\n[pointer]\nenabled = true\nsource = \""
-	       << source << "\"\ncalibrate_on_start = true\ncalibration_file = \"" << out
-	       << "/calibration.txt\"\ntargets = " << kTargets << "\nvalidation_targets = "
-	       << kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
-	       << int(kCollect * 1000) << "\nmin_samples = " << kMinSamples
-	       << "\nmax_retries = 0\nmax_skipped = " << kMaxSkipped << "\n";
-	if (head)
-		config << unless_given(pointer_keys, "fixation_radius_px = " +
-							     std::to_string(kHeadFixationRadius))
-		       << unless_given(pointer_keys, std::string("calibration_model = \"") +
-							     kHeadCalibrationModel + "\"");
-	config << (pointer_keys ? pointer_keys : "") << "\n";
-	if (eyes_keys)
-		config << "[eyes]\n" << eyes_keys << "\n";
-	config.close();
-	const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " + out +
-				"/gazed.toml --camera replay:" + rec + " --results " + out +
-				"/results.jsonl";
-	const test::CommandResult r = test::run_command(cmd);
-	std::printf("%s: exit %d\n", cmd.c_str(), r.exit_code);
-	for (std::size_t p = 0; (p = r.err.find("pointer:", p)) != std::string::npos; ++p)
-		std::printf("  %s\n", r.err.substr(p, r.err.find('\n', p) - p).c_str());
-	if (r.exit_code != 0) {
-		std::printf("%s", r.err.c_str());
+	const auto run_gazed = [&](const std::string &out, const std::string &rec) {
+		const std::string cmd = std::string(GAZED_TOOL_EMULATOR) + GAZED_BIN + " --config " +
+					out + "/gazed.toml --camera replay:" + rec + " --results " +
+					out + "/results.jsonl";
+		const test::CommandResult r = test::run_command(cmd);
+		std::printf("%s: exit %d\n", cmd.c_str(), r.exit_code);
+		for (std::size_t p = 0; (p = r.err.find("pointer:", p)) != std::string::npos; ++p)
+			std::printf("  %s\n", r.err.substr(p, r.err.find('\n', p) - p).c_str());
+		if (r.exit_code != 0)
+			std::printf("%s", r.err.c_str());
+		return r.exit_code == 0;
+	};
+	write_config(out, "calibrate_on_start = true");
+	if (!run_gazed(out, rec))
 		return 1;
-	}
 	algo::PointerFit fit;
 	std::string error;
 	if (!algo::parse_pointer_fit(test::read_file(out + "/calibration.txt"), fit, error)) {
@@ -244,8 +303,20 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 		return 1;
 	}
 
+	// The drift run: the calibration above, loaded and re-centred.
+	std::string results = out + "/results.jsonl";
+	if (drift) {
+		const std::string drift_out = out + "/drift";
+		std::filesystem::create_directories(drift_out);
+		std::filesystem::copy_file(out + "/calibration.txt", drift_out + "/calibration.txt",
+					   std::filesystem::copy_options::overwrite_existing);
+		write_config(drift_out, "drift_on_start = true");
+		if (!run_gazed(drift_out, dir + "/pointer-gaze-drift.gzrec"))
+			return 1;
+		results = drift_out + "/results.jsonl";
+	}
 	std::vector<Sample> samples;
-	std::ifstream in(out + "/results.jsonl");
+	std::ifstream in(results);
 	for (std::string line; std::getline(in, line);) {
 		Sample s;
 		double t_ns = 0.0;
@@ -262,7 +333,7 @@ int run(const std::string &dir, const std::string &source, const std::string &ch
 		}
 		samples.push_back(s);
 	}
-	const double test_start = (kTargets + kValidation) * (kSettle + kCollect);
+	const double test_start = drift ? kDriftHold : (kTargets + kValidation) * (kSettle + kCollect);
 	const algo::ScreenGeometry s = screen();
 
 	// Per test fixation: accuracy and jitter over its still part (the last
@@ -441,16 +512,36 @@ int wiring(const std::string &dir)
 int main(int argc, char **argv)
 {
 	const std::string mode = argc > 1 ? argv[1] : "";
-	if (mode == "make" && (argc == 3 || argc == 4 || (argc == 5 && std::string(argv[4]) == "still")))
-		return make(argv[2], argc >= 4 ? std::atoi(argv[3]) : 5, argc == 5);
+	if (mode == "make" && argc >= 3 && argc <= 7 && argc != 6) {
+		const std::string kind = argc >= 5 ? argv[4] : "";
+		HeadScript head;
+		if (kind == "still")
+			head = { Head::Still, Head::Still };
+		else if (kind == "moved")
+			head = { Head::Still, Head::Moved };
+		else if (kind == "follow-moved")
+			head = { Head::Following, Head::Moved };
+		else if (!kind.empty())
+			argc = 0;   // usage
+		if (argc == 7 && head.tests == Head::Moved) {
+			head.moved_yaw = std::atof(argv[5]);
+			head.moved_pitch = std::atof(argv[6]);
+		} else if (argc == 7) {
+			argc = 0;
+		}
+		if (argc != 0)
+			return make(argv[2], argc >= 4 ? std::atoi(argv[3]) : 5, head);
+	}
 	if (mode == "wiring" && argc == 3)
 		return wiring(argv[2]);
 	const std::string source = argc > 3 ? argv[3] : "", checks = argc > 4 ? argv[4] : "all";
-	if (mode == "run" && (argc == 4 || argc == 5) && (source == "head" || source == "gaze") &&
+	if (mode == "run" && (argc == 4 || argc == 5) &&
+	    (source == "head" || source == "gaze" || source == "gaze-drift") &&
 	    (checks == "all" || checks == "calibration" || checks == "pointing" ||
 	     checks == "fixations"))
 		return run(argv[2], source, checks);
-	std::fprintf(stderr, "usage: pointer_scenario make DIR [SEED [still]] | wiring DIR | "
-			     "run DIR head|gaze [calibration|pointing|fixations]\n");
+	std::fprintf(stderr, "usage: pointer_scenario make DIR [SEED [still|moved|follow-moved "
+			     "[YAW PITCH]]] | wiring DIR | "
+			     "run DIR head|gaze|gaze-drift [calibration|pointing|fixations]\n");
 	return 2;
 }

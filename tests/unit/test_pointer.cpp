@@ -70,6 +70,9 @@ struct User {
 	std::array<double, 3> eyes_mm{ 20.0, 10.0, 600.0 };
 	double head_yaw = 8.0, head_pitch = -5.0;
 	double noise_deg = 0.0;
+	// Added to the measured head-frame angles: a posture change after the
+	// calibration reads as about an offset (docs/POINTER.md).
+	double bias_yaw_deg = 0.0, bias_pitch_deg = 0.0;
 	bool closed = false;
 	std::mt19937 rng{ 7 };
 
@@ -92,6 +95,8 @@ struct User {
 		for (double &v : d)
 			v /= n;
 		Angles m = distort(direction_angles(mul_t(r.head.rotation, d)));
+		m.yaw += bias_yaw_deg * kDeg;
+		m.pitch += bias_pitch_deg * kDeg;
 		std::normal_distribution<double> g(0.0, noise_deg * kDeg);
 		if (noise_deg > 0.0) {
 			m.yaw += g(rng);
@@ -326,6 +331,70 @@ TEST(Calibrator, ConvergesToKnownMappingAndReportsResidual)
 	raw.configure(pc, user.screen);
 	ASSERT_TRUE(raw.map(pointer_ray(user.frame(0, 700.0, 300.0), PointerSource::Gaze), p));
 	EXPECT_GT(std::hypot(p.x_px - 700.0, p.y_px - 300.0), 60.0);
+}
+
+// A drift correction after a posture change: one target at the screen
+// centre moves the fit's constant terms by the offset found there, which
+// takes out an offset everywhere on the screen; without a calibration to
+// correct it fails at once.
+TEST(Calibrator, DriftCorrectionRecentresAShiftedCalibration)
+{
+	User user;
+	user.noise_deg = 0.3;
+	CalibrationConfig config;
+	config.targets = 9;
+	const CalRun run = run_calibration(user, config);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+
+	user.bias_yaw_deg = 3.0;
+	user.bias_pitch_deg = -2.0;
+	user.noise_deg = 0.0;
+	const auto error_px = [&](const PointerFit &fit, double x, double y) {
+		Pointer pointer;
+		pointer.configure(PointerConfig(), user.screen);
+		pointer.set_fit(fit);
+		ScreenPoint p;
+		EXPECT_TRUE(pointer.map(pointer_ray(user.frame(0, x, y), PointerSource::Gaze), p));
+		return std::hypot(p.x_px - x, p.y_px - y);
+	};
+	const double before = error_px(run.fit, 300.0, 200.0);
+	EXPECT_GT(before, 100.0);
+
+	Calibrator cal;
+	cal.configure(config, user.screen, PointerSource::Gaze);
+	user.noise_deg = 0.3;
+	cal.start_drift(0, run.fit);
+	ASSERT_TRUE(cal.running());
+	const std::array<double, 2> centre = cal.target_px();
+	EXPECT_DOUBLE_EQ(centre[0], 0.5 * user.screen.width_px);
+	EXPECT_DOUBLE_EQ(centre[1], 0.5 * user.screen.height_px);
+	std::int64_t t = 0;
+	for (int f = 0; f < 30 * 10 && cal.running(); ++f, t += kFrameNs)
+		cal.update(t, pointer_ray(user.frame(t, centre[0], centre[1]), PointerSource::Gaze));
+	ASSERT_EQ(cal.status().state, CalibrationState::Done) << cal.status().reason;
+	EXPECT_TRUE(cal.status().drift);
+	EXPECT_EQ(cal.status().total, 1);
+	// The same map but for its constant terms, and the validation kept.
+	EXPECT_DOUBLE_EQ(cal.fit().yaw[1], run.fit.yaw[1]);
+	EXPECT_DOUBLE_EQ(cal.fit().pitch[2], run.fit.pitch[2]);
+	EXPECT_DOUBLE_EQ(cal.fit().validation_deg, run.fit.validation_deg);
+	user.noise_deg = 0.0;
+	const double after = error_px(cal.fit(), 300.0, 200.0);
+	const double corner_after = error_px(cal.fit(), 1700.0, 950.0);
+	std::printf("posture offset (3, -2) deg: drift %.2f deg; a test point %.1f px off before, "
+		    "%.1f px after, the opposite corner %.1f px\n",
+		    cal.status().drift_deg, before, after, corner_after);
+	EXPECT_NEAR(cal.status().drift_deg, 3.5, 1.0);
+	EXPECT_LT(after, 15.0);
+	EXPECT_LT(corner_after, 15.0);
+
+	Calibrator none;
+	none.configure(config, user.screen, PointerSource::Gaze);
+	none.start_drift(0, PointerFit());
+	EXPECT_EQ(none.status().state, CalibrationState::Failed);
+	EXPECT_NE(std::string(none.status().reason).find("needs a gaze calibration"),
+		  std::string::npos)
+		<< none.status().reason;
 }
 
 // The bilinear model through the whole procedure, on the 5-target layout: an
@@ -828,9 +897,12 @@ TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
 	ASSERT_TRUE(gazed::daemon::parse_config("[pointer]\nenabled = true\nsource = \"head\"\n"
 						"targets = 9\ndwell_ms = 800\nbeta = 0.01\n"
 						"fixation_radius_px = 150\nfixation_frames = 5\n"
-						"calibrate_field = \"eyes.closed\"\n",
+						"calibrate_field = \"eyes.closed\"\n"
+						"drift_on_start = true\ndrift_field = \"gesture.blink\"\n",
 						"p.toml", config, error))
 		<< error;
+	EXPECT_TRUE(config.pointer.drift_on_start);
+	EXPECT_EQ(config.pointer.drift_field, "gesture.blink");
 	EXPECT_TRUE(config.pointer.enabled);
 	EXPECT_EQ(config.pointer.pointer.source, PointerSource::Head);
 	EXPECT_EQ(config.pointer.calibration.targets, 9);
@@ -861,6 +933,12 @@ TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
 	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\ncalibrate_field = \"gesture.none\"\n",
 						 "p.toml", config, error));
 	EXPECT_NE(error.find("names no result field"), std::string::npos) << error;
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\ndrift_field = \"gesture.none\"\n",
+						 "p.toml", config, error));
+	EXPECT_NE(error.find("p.toml:2: key 'pointer.drift_field'"), std::string::npos) << error;
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\ndrift_on_start = 1\n", "p.toml",
+						 config, error));
+	EXPECT_NE(error.find("pointer.drift_on_start"), std::string::npos) << error;
 }
 
 TEST(PointerOutput, StartsOnRequestFieldEdgeAndButton)
@@ -901,4 +979,103 @@ TEST(PointerOutput, StartsOnRequestFieldEdgeAndButton)
 	r = user.frame(0, 960, 540);
 	by_button.update(r, 1);   // the GPIO button counted one press
 	EXPECT_TRUE(running(by_button));
+}
+
+// The daemon's drift correction: drift_on_start with a calibration file, a
+// drift_field edge or start_drift() re-centre the fit in use and save it;
+// without a calibration none runs and the pointer stays uncalibrated.
+TEST(PointerOutput, DriftCorrectionRecentresAndSavesTheCalibration)
+{
+	User user;
+	user.noise_deg = 0.3;
+	CalibrationConfig calibration;
+	calibration.targets = 9;
+	const CalRun run = run_calibration(user, calibration);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+	const std::string dir = ::testing::TempDir() + "pointer-drift";
+	std::filesystem::create_directories(dir);
+	const std::string file = dir + "/calibration.txt";
+	std::string error;
+	ASSERT_TRUE(gazed::daemon::PointerOutput::save_fit(file, run.fit, error)) << error;
+
+	gazed::daemon::PointerSettings settings;
+	settings.enabled = true;
+	settings.calibration = calibration;
+	settings.calibration_file = file;
+	settings.drift_on_start = true;
+	settings.drift_field = "eyes.closed";
+	user.bias_yaw_deg = 3.0;   // the posture changed since
+	// One drift correction's frames, looking where the cursor is.
+	const auto drift = [&](gazed::daemon::PointerOutput &output, std::int64_t &t) {
+		FrameResult r = user.frame(t, 960, 540);
+		for (int f = 0; f < 30 * 3; ++f, t += kFrameNs) {
+			r = user.frame(t, r.pointer.calibrating ? r.pointer.x_px : 960.0,
+				       r.pointer.calibrating ? r.pointer.y_px : 540.0);
+			output.update(r, 0);
+		}
+		return output.calibration_status();
+	};
+	gazed::daemon::PointerOutput output;
+	ASSERT_TRUE(output.configure(settings, user.screen, error)) << error;
+	std::int64_t t = 0;
+	CalibrationStatus s = drift(output, t);
+	ASSERT_EQ(s.state, CalibrationState::Done) << s.reason;
+	EXPECT_TRUE(s.drift);
+	EXPECT_GT(s.drift_deg, 2.5);
+	PointerFit saved;
+	ASSERT_TRUE(gazed::daemon::PointerOutput::load_fit(file, saved, error)) << error;
+	EXPECT_NEAR(saved.yaw[0], output.fit().yaw[0], 1e-8);   // %.9g in the file
+	EXPECT_NE(saved.yaw[0], run.fit.yaw[0]);
+	std::printf("drift_on_start: %.2f deg taken out; yaw constant %.4f -> %.4f rad\n",
+		    s.drift_deg, run.fit.yaw[0], saved.yaw[0]);
+
+	// The field's rising edge and the control socket's request run another.
+	user.bias_yaw_deg = 0.0;
+	user.closed = true;
+	FrameResult r = user.frame(t, 960, 540);
+	output.update(r, 0);
+	user.closed = false;
+	EXPECT_EQ(output.calibration_status().state, CalibrationState::Running);
+	EXPECT_TRUE(output.calibration_status().drift);
+	s = drift(output, t);
+	ASSERT_EQ(s.state, CalibrationState::Done) << s.reason;
+	EXPECT_GT(s.drift_deg, 2.5);   // back by about as much
+	output.start_drift();
+	s = drift(output, t);
+	ASSERT_EQ(s.state, CalibrationState::Done) << s.reason;
+	EXPECT_LT(s.drift_deg, 1.0);   // nothing left to take out
+
+	// Asked on the same frame, a full calibration wins; a correction asked
+	// while it runs does not interrupt it.
+	output.start_drift();
+	output.start_calibration();
+	r = user.frame(t, 960, 540);
+	output.update(r, 0);
+	t += kFrameNs;
+	EXPECT_EQ(output.calibration_status().state, CalibrationState::Running);
+	EXPECT_FALSE(output.calibration_status().drift);
+	output.start_drift();
+	r = user.frame(t, 960, 540);
+	output.update(r, 0);
+	t += kFrameNs;
+	EXPECT_EQ(output.calibration_status().state, CalibrationState::Running);
+	EXPECT_FALSE(output.calibration_status().drift);
+	EXPECT_EQ(output.calibration_status().target, 0);
+	output.cancel_calibration();
+
+	// No calibration: nothing runs.
+	std::filesystem::remove(file);
+	gazed::daemon::PointerOutput none;
+	ASSERT_TRUE(none.configure(settings, user.screen, error)) << error;
+	r = user.frame(0, 960, 540);
+	none.update(r, 0);
+	EXPECT_NE(none.calibration_status().state, CalibrationState::Running);
+	EXPECT_FALSE(none.fit().valid);
+	EXPECT_FALSE(std::filesystem::exists(file));
+
+	settings.drift_field = "gesture.none";
+	EXPECT_FALSE(none.configure(settings, user.screen, error));
+	EXPECT_NE(error.find("key 'pointer.drift_field': names no result field"), std::string::npos)
+		<< error;
+	std::filesystem::remove_all(dir);
 }

@@ -381,6 +381,13 @@ TEST(PointerReconfigure, TheCalibrationStaysWhileTheScreenDoes)
 	EXPECT_FALSE(pointer.reconfigure(s, screen, error));
 	EXPECT_NE(error.find("pointer.calibrate_field"), std::string::npos) << error;
 	EXPECT_TRUE(pointer.enabled());
+	// A bad drift_field: the same.
+	s.calibrate_field.clear();
+	s.drift_field = "gesture.nothing";
+	EXPECT_FALSE(pointer.reconfigure(s, screen, error));
+	EXPECT_NE(error.find("pointer.drift_field"), std::string::npos) << error;
+	EXPECT_NE(error.find("gesture.nothing"), std::string::npos) << error;
+	EXPECT_TRUE(pointer.enabled());
 	std::filesystem::remove_all(dir);
 }
 
