@@ -553,9 +553,14 @@ bool Calibrator::finish_drift()
 	PointerFit fit = drift_base_;
 	fit.yaw[0] += target.yaw - mapped.yaw;
 	fit.pitch[0] += target.pitch - mapped.pitch;
+	status_.drift_deg = angle_deg(angles_direction(mapped), angles_direction(target));
+	return done(fit);
+}
+
+bool Calibrator::done(const PointerFit &fit)
+{
 	fit_ = fit;
 	status_.state = CalibrationState::Done;
-	status_.drift_deg = angle_deg(angles_direction(mapped), angles_direction(target));
 	status_.fit_rms_deg = fit.fit_rms_deg;
 	status_.validation_deg = fit.validation_deg;
 	status_.validation_px = fit.validation_px;
@@ -661,14 +666,7 @@ bool Calibrator::finish()
 		fit.validation_deg = deg / (kept - kept_calibration);
 		fit.validation_px = px / (kept - kept_calibration);
 	}
-	fit_ = fit;
-	status_.state = CalibrationState::Done;
-	status_.fit_rms_deg = fit.fit_rms_deg;
-	status_.validation_deg = fit.validation_deg;
-	status_.validation_px = fit.validation_px;
-	status_.good = (fit.validation_deg >= 0.0 ? fit.validation_deg : fit.fit_rms_deg) <=
-		       config_.good_deg;
-	return true;
+	return done(fit);
 }
 
 void FixationStabiliser::configure(double radius_px, int frames)

@@ -188,6 +188,8 @@ private:
 	int outlier(const Angles *measured, const Angles *target, int n);
 	bool finish();
 	bool finish_drift();
+	// Ends the calibration with fit: status Done, its figures; true.
+	bool done(const PointerFit &fit);
 
 	CalibrationConfig config_;
 	ScreenGeometry screen_;

@@ -58,7 +58,7 @@ for seed in "${SEEDS[@]}"; do
 	result=pass
 	"$BUILD_DIR/tests/pointer_scenario" run "$dir" "$SOURCE" > "$dir.log" 2>&1 || result=FAIL
 	[ "$result" = pass ] && passed=$((passed + 1))
-	moved=$(grep -o 'drift correction done: the calibration moved by [0-9.]*' "$dir.log" | awk '{ print $NF }')
+	moved=$(grep -o 'drift correction done: the calibration moved by [0-9.]*' "$dir.log" | awk '{ print $NF }' || true)
 	printf '%-5s %-9s %-10s %-10s %-10s %-8s %-9s %s\n' "$seed" \
 		"$(figure "$dir.log" "validation error (px)")" \
 		"$(figure "$dir.log" "fixation error, mean")" \
