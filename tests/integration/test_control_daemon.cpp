@@ -571,12 +571,31 @@ TEST_F(ControlDaemon, CalibrateStartsThePointerCalibration)
 	EXPECT_EQ(status()["calibration"]["state"].get<std::string>(), "none");
 	r = ctl("calibrate");
 	EXPECT_EQ(r.exit_code, 0) << r.err;
-	std::string state;
-	for (int i = 0; i < 50 && state != "running"; ++i) {
-		std::this_thread::sleep_for(std::chrono::milliseconds(100));
-		state = status()["calibration"]["state"].get<std::string>();
-	}
-	EXPECT_EQ(state, "running");
+	// The status shows the pointer as of the last frame.
+	const auto state_becomes = [&](const std::string &want) {
+		std::string state;
+		for (int i = 0; i < 50 && state != want; ++i) {
+			std::this_thread::sleep_for(std::chrono::milliseconds(100));
+			state = status()["calibration"]["state"].get<std::string>();
+		}
+		return state;
+	};
+	EXPECT_EQ(state_becomes("running"), "running");
+
+	// With a calibration loaded, calibrate drift starts a correction of it.
+	write_text(dir_ + "/fitted.cal",
+		   "gazed-pointer-calibration 1\nsource head\nyaw 0.0123 1.05 0.01\n"
+		   "pitch -0.02 0.003 0.97\ntargets 5\nfit_rms_deg 0.4100\n"
+		   "validation_deg 0.6200\nvalidation_px 23.10\nend\n");
+	write_text(dir_ + "/profiles/fitted.toml", "[pointer]\nenabled = true\nsource = \"head\"\n"
+						   "calibration_file = \"" + dir_ + "/fitted.cal\"\n");
+	r = ctl("profile fitted");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_EQ(state_becomes("calibrated"), "calibrated");
+	r = ctl("calibrate drift");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.out.find("look at the centre target"), std::string::npos) << r.out;
+	EXPECT_EQ(state_becomes("running"), "running");
 	r = ctl("profile default");
 	ASSERT_EQ(r.exit_code, 0) << r.err;
 }
