@@ -9,6 +9,22 @@
 
 namespace gazed::daemon {
 
+namespace {
+
+// A trigger key's result field ("": none); false with an error naming key.
+bool trigger_field(const std::string &name, const char *key, bool &has, ResultField &field,
+		   std::string &error)
+{
+	has = !name.empty();
+	if (has && !parse_result_field(name, field)) {
+		error = std::string("key 'pointer.") + key + "': names no result field: \"" + name + "\"";
+		return false;
+	}
+	return true;
+}
+
+} // namespace
+
 bool PointerOutput::load_fit(const std::string &path, algo::PointerFit &fit, std::string &error)
 {
 	std::ifstream file(path, std::ios::binary);
@@ -62,18 +78,9 @@ bool PointerOutput::configure(const PointerSettings &settings, const algo::Scree
 	screen_ = screen;
 	pointer_.configure(settings.pointer, screen);
 	calibrator_.configure(settings.calibration, screen, settings.pointer.source);
-	has_field_ = !settings.calibrate_field.empty();
-	if (has_field_ && !parse_result_field(settings.calibrate_field, field_)) {
-		error = "key 'pointer.calibrate_field': names no result field: \"" +
-			settings.calibrate_field + "\"";
+	if (!trigger_field(settings.calibrate_field, "calibrate_field", has_field_, field_, error) ||
+	    !trigger_field(settings.drift_field, "drift_field", has_drift_field_, drift_field_, error))
 		return false;
-	}
-	has_drift_field_ = !settings.drift_field.empty();
-	if (has_drift_field_ && !parse_result_field(settings.drift_field, drift_field_)) {
-		error = "key 'pointer.drift_field': names no result field: \"" +
-			settings.drift_field + "\"";
-		return false;
-	}
 	if (!settings.enabled || settings.calibration_file.empty())
 		return true;
 	std::ifstream probe(settings.calibration_file);
@@ -107,17 +114,12 @@ bool PointerOutput::configure(const PointerSettings &settings, const algo::Scree
 bool PointerOutput::reconfigure(const PointerSettings &settings, const algo::ScreenGeometry &screen,
 				std::string &error)
 {
+	// Checked before anything changes.
+	bool has;
 	ResultField field;
-	if (!settings.calibrate_field.empty() && !parse_result_field(settings.calibrate_field, field)) {
-		error = "key 'pointer.calibrate_field': names no result field: \"" +
-			settings.calibrate_field + "\"";
+	if (!trigger_field(settings.calibrate_field, "calibrate_field", has, field, error) ||
+	    !trigger_field(settings.drift_field, "drift_field", has, field, error))
 		return false;
-	}
-	if (!settings.drift_field.empty() && !parse_result_field(settings.drift_field, field)) {
-		error = "key 'pointer.drift_field': names no result field: \"" +
-			settings.drift_field + "\"";
-		return false;
-	}
 	const algo::ScreenGeometry &a = screen_, &b = screen;
 	const bool same_screen =
 		std::tie(a.width_mm, a.height_mm, a.width_px, a.height_px, a.centre_mm, a.tilt_deg) ==
@@ -191,16 +193,10 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 		const algo::CalibrationStatus &s = calibrator_.status();
 		++calibrations_;
 		if (s.state == algo::CalibrationState::Done && s.drift) {
-			pointer_.set_fit(calibrator_.fit());
 			GAZED_LOG_INFO("pointer: drift correction done: the calibration moved by %.2f deg "
 				       "(%d samples rejected)",
 				       s.drift_deg, s.rejected_samples);
-			std::string error;
-			if (!settings_.calibration_file.empty() &&
-			    !save_fit(settings_.calibration_file, calibrator_.fit(), error))
-				GAZED_LOG_ERROR("pointer: %s", error.c_str());
 		} else if (s.state == algo::CalibrationState::Done) {
-			pointer_.set_fit(calibrator_.fit());
 			GAZED_LOG_INFO("pointer: calibration done: %s fit %.2f deg RMS, validation "
 				       "%.2f deg / %.1f px, %s (%d retries, %d targets skipped, %d samples "
 				       "rejected)",
@@ -215,14 +211,17 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 				GAZED_LOG_INFO("pointer: calibration target %d left out of the fit: %.2f deg "
 					       "off the fit on the others, their median %.2f deg",
 					       s.outlier_target, s.outlier_deg, s.outlier_median_deg);
-			std::string error;
-			if (!settings_.calibration_file.empty() &&
-			    !save_fit(settings_.calibration_file, calibrator_.fit(), error))
-				GAZED_LOG_ERROR("pointer: %s", error.c_str());
 		} else {
 			++failures_;
 			GAZED_LOG_WARN("pointer: %s failed: %s; keeping the previous mapping",
 				       s.drift ? "drift correction" : "calibration", s.reason);
+		}
+		if (s.state == algo::CalibrationState::Done) {
+			pointer_.set_fit(calibrator_.fit());
+			std::string error;
+			if (!settings_.calibration_file.empty() &&
+			    !save_fit(settings_.calibration_file, calibrator_.fit(), error))
+				GAZED_LOG_ERROR("pointer: %s", error.c_str());
 		}
 	}
 	std::array<double, 2> target;
