@@ -73,6 +73,7 @@ bool EyeStage::configure_core(const EyeStageConfig &config, const BinocularPrior
 	calibrator_.configure(config.calibration);
 	outliers_ = 0;
 	vertical_disparity_ = 0.0;
+	disparity_updates_ = 0;
 	configured_ = true;
 	return true;
 }
@@ -113,6 +114,7 @@ void EyeStage::reset()
 	for (EyeOpennessFusion &f : fusion_)
 		f.reset();
 	vertical_disparity_ = 0.0;
+	disparity_updates_ = 0;
 }
 
 void EyeStage::reset_calibration()
@@ -237,6 +239,7 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 			// as the paper tests it.
 			vertical_disparity_ += (left.theta - right.theta - vertical_disparity_) /
 					       config_.disparity_frames;
+			disparity_updates_ = std::min(disparity_updates_ + 1, config_.disparity_frames);
 			half_disparity = 0.5 * vertical_disparity_;
 		}
 		const auto state = [&](double pl, double tl, double pr, double tr) {
@@ -317,6 +320,7 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 
 	GazeResult &g = out.gaze;
 	g.calibrated = calibrated;
+	g.settled = calibrated && disparity_updates_ >= config_.disparity_frames;
 	g.iris_radius_mm = iris_radius;
 	g.valid = valid == 2;
 	g.held = any_held;

@@ -158,6 +158,7 @@ private:
 	std::int64_t last_ns_ = 0;
 	std::uint64_t outliers_ = 0;
 	double vertical_disparity_ = 0.0;  // rad, see EyeStageConfig::disparity_frames
+	int disparity_updates_ = 0;        // frames in vertical_disparity_ since the last reset
 };
 
 } // namespace gazed::algo

@@ -67,6 +67,11 @@ struct GazeResult {
 	bool valid = false;                    // both eyes valid
 	bool held = false;                     // either eye held
 	bool calibrated = false;               // iris radius calibrated (else population value)
+	// calibrated, and the two-eye test's running disparity (EyeStageConfig::
+	// disparity_frames) past its time constant since the face was found:
+	// before, the gaze of the same look reads degrees apart (docs/POINTER.md,
+	// "Drift correction").
+	bool settled = false;
 	double iris_radius_mm = 0.0;
 	std::array<double, 3> origin_mm{};     // midpoint of the two eyeball centres, camera mm
 	std::array<double, 3> dir{};           // unit: normalised mean of the eyes' gazes

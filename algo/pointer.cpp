@@ -52,9 +52,9 @@ Angles target_angles(const ScreenGeometry &screen, const PointerRay &ray, double
 }
 
 ScreenPoint corrected_point(const ScreenGeometry &screen, const PointerFit &fit, const Vec3 &origin,
-			    const Mat3 &frame, const Angles &measured)
+			    const Mat3 &frame, const Angles &measured, const Angles &head)
 {
-	const Angles a = fit.valid ? apply_fit(fit, measured) : measured;
+	const Angles a = fit.valid ? corrected_angles(fit, measured, head) : measured;
 	return intersect_screen(screen, origin, mul(frame, angles_direction(a)));
 }
 
@@ -124,6 +124,45 @@ Angles apply_fit(const PointerFit &fit, const Angles &m)
 	const double cross = m.yaw * m.pitch;
 	return { fit.yaw[0] + fit.yaw[1] * m.yaw + fit.yaw[2] * m.pitch + fit.yaw[3] * cross,
 		 fit.pitch[0] + fit.pitch[1] * m.yaw + fit.pitch[2] * m.pitch + fit.pitch[3] * cross };
+}
+
+Angles head_angles(const std::array<double, 9> &r)
+{
+	return direction_angles({ -r[2], -r[5], -r[8] });
+}
+
+namespace {
+
+// The compensation's terms at a turn (dy, dp), rad.
+std::array<double, 5> head_terms(double dy, double dp)
+{
+	return { dy, dp, dy * dy, dp * dp, dy * dp };
+}
+
+} // namespace
+
+Angles head_compensation_error(const HeadCompensation &h, const Angles &head)
+{
+	if (!h.valid)
+		return {};
+	const std::array<double, 5> x =
+		head_terms(std::clamp(head.yaw - h.reference.yaw, h.low.yaw, h.high.yaw),
+			   std::clamp(head.pitch - h.reference.pitch, h.low.pitch, h.high.pitch));
+	Angles e;
+	for (int i = 0; i < 5; ++i) {
+		e.yaw += h.yaw[i] * x[i];
+		e.pitch += h.pitch[i] * x[i];
+	}
+	return e;
+}
+
+Angles corrected_angles(const PointerFit &fit, const Angles &measured, const Angles &head)
+{
+	Angles a = apply_fit(fit, measured);
+	const Angles e = head_compensation_error(fit.head, head);
+	a.yaw -= e.yaw;
+	a.pitch -= e.pitch;
+	return a;
 }
 
 namespace {
@@ -227,7 +266,22 @@ std::string format_pointer_fit(const PointerFit &fit)
 		std::snprintf(cross_yaw, sizeof(cross_yaw), " %.9g", fit.yaw[3]);
 		std::snprintf(cross_pitch, sizeof(cross_pitch), " %.9g", fit.pitch[3]);
 	}
-	char text[600];
+	// A head compensation: three more lines, before the end.
+	char head[400] = "";
+	const HeadCompensation &h = fit.head;
+	if (h.valid)
+		std::snprintf(head, sizeof(head),
+			      "head_reference %.9g %.9g %.9g %.9g %.9g %.9g\n"
+			      "head_yaw %.9g %.9g %.9g %.9g %.9g\n"
+			      "head_pitch %.9g %.9g %.9g %.9g %.9g\n",
+			      h.reference.yaw, h.reference.pitch, h.low.yaw, h.high.yaw, h.low.pitch,
+			      h.high.pitch, h.yaw[0], h.yaw[1], h.yaw[2], h.yaw[3], h.yaw[4], h.pitch[0],
+			      h.pitch[1], h.pitch[2], h.pitch[3], h.pitch[4]);
+	char centre[80] = "";
+	if (fit.has_centre_residual)
+		std::snprintf(centre, sizeof(centre), "centre_residual %.9g %.9g\n",
+			      fit.centre_residual.yaw, fit.centre_residual.pitch);
+	char text[1100];
 	std::snprintf(text, sizeof(text),
 		      "# gazed pointer calibration (docs/POINTER.md); angles in radians\n"
 		      "gazed-pointer-calibration 1\n"
@@ -238,19 +292,24 @@ std::string format_pointer_fit(const PointerFit &fit)
 		      "fit_rms_deg %.4f\n"
 		      "validation_deg %.4f\n"
 		      "validation_px %.2f\n"
+		      "%s%s"
 		      "end\n",
 		      pointer_source_name(fit.source), fit.yaw[0], fit.yaw[1], fit.yaw[2],
 		      cross_yaw, fit.pitch[0], fit.pitch[1], fit.pitch[2], cross_pitch, fit.targets,
-		      fit.fit_rms_deg, fit.validation_deg, fit.validation_px);
+		      fit.fit_rms_deg, fit.validation_deg, fit.validation_px, centre, head);
 	return text;
 }
 
 bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &error)
 {
 	PointerFit parsed;
-	const char *keys[] = { "source", "yaw", "pitch", "targets", "fit_rms_deg", "validation_deg",
-			       "validation_px" };
-	bool seen[7] = {};
+	// The first 7 are required; the head compensation's 3 go together.
+	constexpr int kRequired = 7, kKeys = 11;
+	const char *keys[kKeys] = { "source",	    "yaw",	      "pitch",	  "targets",
+				    "fit_rms_deg",  "validation_deg", "validation_px",
+				    "head_reference", "head_yaw",      "head_pitch",
+				    "centre_residual" };
+	bool seen[kKeys] = {};
 	bool header = false, end = false;
 	int coefficients = 0;   // per angle: 3 or 4, the same for both
 	int line_no = 0;
@@ -291,7 +350,7 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 		const std::string_view value =
 			space == std::string_view::npos ? std::string_view() : line.substr(space + 1);
 		int k = -1;
-		for (int i = 0; i < 7; ++i)
+		for (int i = 0; i < kKeys; ++i)
 			if (key == keys[i])
 				k = i;
 		if (k < 0)
@@ -299,7 +358,7 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 		if (seen[k])
 			return fail(std::string(keys[k]) + " given twice");
 		seen[k] = true;
-		double v[4];
+		double v[6];
 		switch (k) {
 		case 0:
 			if (!parse_pointer_source(value, parsed.source))
@@ -332,6 +391,37 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 					    std::to_string(kMaxCalibrationTargets));
 			parsed.targets = int(v[0]);
 			break;
+		case 7:
+		case 8:
+		case 9:
+		{
+			const int count = k == 7 ? 6 : 5;
+			if (!parse_numbers(value, v, count))
+				return fail(std::string(key) + " needs " + std::to_string(count) +
+					    " numbers");
+			HeadCompensation &h = parsed.head;
+			for (int i = 0; i < count; ++i)
+				if (std::fabs(v[i]) > (k == 7 ? 2.0 : 100.0))
+					return fail(std::string(key) + " number out of range: " +
+						    std::to_string(v[i]));
+			if (k == 7) {
+				h.reference = { v[0], v[1] };
+				h.low = { v[2], v[4] };
+				h.high = { v[3], v[5] };
+				if (!(h.low.yaw <= h.high.yaw && h.low.pitch <= h.high.pitch))
+					return fail("head_reference: a range's low end is above its high end");
+			} else {
+				std::array<double, 5> &c = k == 8 ? h.yaw : h.pitch;
+				std::copy(v, v + 5, c.begin());
+			}
+			break;
+		}
+		case 10:
+			if (!parse_numbers(value, v, 2) || std::fabs(v[0]) > 1.0 || std::fabs(v[1]) > 1.0)
+				return fail("centre_residual needs two numbers (rad, within +-1)");
+			parsed.has_centre_residual = true;
+			parsed.centre_residual = { v[0], v[1] };
+			break;
 		default:
 			if (!parse_numbers(value, v, 1))
 				return fail(std::string(key) + " needs a number");
@@ -341,9 +431,15 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 	}
 	if (!header)
 		return fail("empty: no 'gazed-pointer-calibration 1' line");
-	for (int i = 0; i < 7; ++i)
+	for (int i = 0; i < kRequired; ++i)
 		if (!seen[i])
 			return fail("truncated: no '" + std::string(keys[i]) + "' line");
+	const int head_lines = seen[7] + seen[8] + seen[9];
+	if (head_lines != 0 && head_lines != 3)
+		return fail("a head compensation needs all of head_reference, head_yaw and head_pitch");
+	if (head_lines == 3 && parsed.source != PointerSource::Gaze)
+		return fail("a head compensation is for the gaze source only");
+	parsed.head.valid = head_lines == 3;
 	if (!end)
 		return fail("truncated: no 'end' line");
 	// A map that folds the plane (or nearly) cannot come from a calibration.
@@ -365,20 +461,24 @@ PointerRay pointer_ray(const FrameResult &result, PointerSource source)
 	const EyeResult &right = result.eyes[kEyeRight];
 	const EyeResult &left = result.eyes[kEyeLeft];
 	const bool eyes_closed = right.observed && right.closed && left.closed;
+	// Until the identity and focal length are fixed (the first frames of a
+	// run) the head pose, and the eyeballs placed by it, move by degrees
+	// when they are: a fixation then would not be one afterwards.
+	const bool settled = head.identity_fixed;
 	if (source == PointerSource::Gaze) {
 		const GazeResult &gaze = result.gaze;
 		if (!right.observed || !gaze.valid)
 			return ray;
 		ray.valid = true;
-		ray.fixation_ok = !gaze.held && !right.closed && !left.closed && !right.outlier &&
-				  !left.outlier;
+		ray.fixation_ok = settled && !gaze.held && !right.closed && !left.closed &&
+				  !right.outlier && !left.outlier;
 		ray.origin_mm = gaze.origin_mm;
 		ray.dir = unit(gaze.dir);
 		ray.frame = head.rotation;
 	} else {
 		const Mat3 &r = head.rotation;
 		ray.valid = true;
-		ray.fixation_ok = !eyes_closed;
+		ray.fixation_ok = settled && !eyes_closed;
 		ray.origin_mm = head.t_mm;
 		ray.dir = unit({ -r[2], -r[5], -r[8] });
 		ray.frame = kIdentity;
@@ -424,6 +524,7 @@ void Calibrator::start(std::int64_t t_ns)
 	status_.state = CalibrationState::Running;
 	status_.total = config_.targets + config_.validation_targets;
 	fit_ = PointerFit();
+	sweep_n_ = 0;
 	begin_target(0, t_ns);
 }
 
@@ -469,7 +570,8 @@ void Calibrator::fail(const char *why)
 std::array<double, 2> Calibrator::target_px() const
 {
 	const int i = std::max(status_.target, 0);
-	const std::array<double, 2> t = status_.drift       ? std::array<double, 2>{ 0.5, 0.5 }
+	const std::array<double, 2> t = status_.drift || status_.sweeping
+						? std::array<double, 2>{ 0.5, 0.5 }
 					: i < config_.targets ? calibration_target(config_, i)
 							      : validation_target(config_, i - config_.targets);
 	return { t[0] * screen_.width_px, t[1] * screen_.height_px };
@@ -497,16 +599,25 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 	if (elapsed < settle)
 		return false;
 	const int index = status_.target;
-	if (elapsed < settle + std::llround(config_.collect_s * 1e9)) {
+	const double collect_s = status_.sweeping ? config_.head_sweep_s : config_.collect_s;
+	if (elapsed < settle + std::llround(collect_s * 1e9)) {
 		if (!ray.valid || !ray.fixation_ok || !slow) {
 			++status_.rejected_samples;
 			return false;
 		}
 		const std::array<double, 2> px = target_px();
-		Collected &c = collected_[index];
 		const Angles m = direction_angles(mul_transposed(ray.frame, ray.dir));
 		const Angles t = target_angles(screen_, ray, px[0], px[1]);
+		const Angles h = head_angles(ray.frame);
+		if (status_.sweeping) {
+			if (sweep_n_ < kMaxHeadSweepSamples)
+				sweep_[sweep_n_++] = { m, t, h };
+			return false;
+		}
+		Collected &c = collected_[index];
 		++c.n;
+		c.head_sum.yaw += h.yaw;
+		c.head_sum.pitch += h.pitch;
 		c.measured_sum.yaw += m.yaw;
 		c.measured_sum.pitch += m.pitch;
 		c.target_sum.yaw += t.yaw;
@@ -516,6 +627,8 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 		c.frame = ray.frame;
 		return false;
 	}
+	if (status_.sweeping)
+		return finish();
 	if (collected_[index].n < config_.min_samples) {
 		if (retry_ < config_.max_retries) {
 			++retry_;
@@ -540,6 +653,14 @@ bool Calibrator::update(std::int64_t t_ns, const PointerRay &ray)
 		begin_target(index + 1, t_ns);
 		return false;
 	}
+	if (!status_.drift && source_ == PointerSource::Gaze && config_.head_sweep_s > 0.0) {
+		// The sweep: back to the centre, a settle, then head_sweep_s of samples.
+		status_.sweeping = true;
+		status_.target = status_.total;
+		target_start_ns_ = t_ns;
+		sweep_n_ = 0;
+		return false;
+	}
 	return status_.drift ? finish_drift() : finish();
 }
 
@@ -548,9 +669,14 @@ bool Calibrator::finish_drift()
 	const Collected &c = collected_[0];
 	const Angles measured{ c.measured_sum.yaw / c.n, c.measured_sum.pitch / c.n };
 	const Angles target{ c.target_sum.yaw / c.n, c.target_sum.pitch / c.n };
-	const Angles mapped = apply_fit(drift_base_, measured);
+	const Angles head{ c.head_sum.yaw / c.n, c.head_sum.pitch / c.n };
+	Angles mapped = corrected_angles(drift_base_, measured, head);
 	// A constant added to the map's output: exact for affine and bilinear.
 	PointerFit fit = drift_base_;
+	// The map's own error at the centre stays: only its change is drift.
+	const Angles r = drift_base_.has_centre_residual ? drift_base_.centre_residual : Angles{};
+	mapped.yaw -= r.yaw;
+	mapped.pitch -= r.pitch;
 	fit.yaw[0] += target.yaw - mapped.yaw;
 	fit.pitch[0] += target.pitch - mapped.pitch;
 	status_.drift_deg = angle_deg(angles_direction(mapped), angles_direction(target));
@@ -612,7 +738,7 @@ int Calibrator::outlier(const Angles *measured, const Angles *target, int n)
 
 bool Calibrator::finish()
 {
-	std::array<Angles, kMaxCalibrationTargets + kMaxValidationTargets> measured, target;
+	std::array<Angles, kMaxCalibrationTargets + kMaxValidationTargets> measured, target, head;
 	std::array<Vec3, kMaxCalibrationTargets + kMaxValidationTargets> origin;
 	// The kept targets, calibration first: index into collected_.
 	std::array<int, kMaxCalibrationTargets + kMaxValidationTargets> kept_index;
@@ -623,6 +749,7 @@ bool Calibrator::finish()
 		const Collected &c = collected_[i];
 		measured[kept] = { c.measured_sum.yaw / c.n, c.measured_sum.pitch / c.n };
 		target[kept] = { c.target_sum.yaw / c.n, c.target_sum.pitch / c.n };
+		head[kept] = { c.head_sum.yaw / c.n, c.head_sum.pitch / c.n };
 		origin[kept] = { c.origin_sum[0] / c.n, c.origin_sum[1] / c.n, c.origin_sum[2] / c.n };
 		kept_index[kept] = i;
 		kept_calibration += i < config_.targets;
@@ -634,6 +761,7 @@ bool Calibrator::finish()
 		// Out of the fit and out of the validation: rotate it past the rest.
 		std::rotate(measured.begin() + out, measured.begin() + out + 1, measured.begin() + kept);
 		std::rotate(target.begin() + out, target.begin() + out + 1, target.begin() + kept);
+		std::rotate(head.begin() + out, head.begin() + out + 1, head.begin() + kept);
 		std::rotate(origin.begin() + out, origin.begin() + out + 1, origin.begin() + kept);
 		std::rotate(kept_index.begin() + out, kept_index.begin() + out + 1,
 			    kept_index.begin() + kept);
@@ -650,14 +778,74 @@ bool Calibrator::finish()
 		return true;
 	}
 	fit.source = source_;
+	if (status_.sweeping) {
+		status_.sweeping = false;
+		// The head pose the compensation is relative to: the calibration
+		// targets' mean.
+		Angles reference;
+		for (int k = 0; k < kept_calibration; ++k) {
+			reference.yaw += head[k].yaw / kept_calibration;
+			reference.pitch += head[k].pitch / kept_calibration;
+		}
+		double spread = 0.0;
+		for (int k = 0; k < kept_calibration; ++k)
+			spread = std::max(spread, std::hypot(head[k].yaw - reference.yaw,
+							     head[k].pitch - reference.pitch));
+		const bool still = spread <= kHeadSweepMaxTargetSpreadDeg * kDeg;
+		if (!still)
+			std::snprintf(status_.head_note, sizeof(status_.head_note),
+				      "no head compensation: the head moved %.1f deg between the "
+				      "calibration targets, a compensation needs it within %.0f (keep it "
+				      "still for the targets)",
+				      spread / kDeg, kHeadSweepMaxTargetSpreadDeg);
+		// The map and the compensation in turn, twice: the map refitted on
+		// targets moved by the compensation's error at each target's head
+		// pose, so that the two do not both take a share of one error (the
+		// head pose estimate moves a little with the eyes even when the
+		// head does not).
+		PointerFit compensated = fit;
+		HeadCompensation h;
+		for (int pass = 0; pass < 2 && still; ++pass) {
+			if (!fit_head_compensation(compensated, reference, h))
+				break;
+			std::array<Angles, kMaxCalibrationTargets> moved;
+			for (int k = 0; k < kept_calibration; ++k) {
+				const Angles e = head_compensation_error(h, head[k]);
+				moved[k] = { target[k].yaw + e.yaw, target[k].pitch + e.pitch };
+			}
+			PointerFit refit;
+			if (!fit_pointer_map(measured.data(), moved.data(), kept_calibration,
+					     config_.model, refit, error)) {
+				std::snprintf(status_.head_note, sizeof(status_.head_note),
+					      "no head compensation: the map refitted with it: %s",
+					      error.c_str());
+				h.valid = false;
+				break;
+			}
+			compensated = refit;
+		}
+		status_.head_compensated = h.valid;
+		if (h.valid) {
+			fit = compensated;
+			fit.source = source_;
+			fit.head = h;
+		}
+	}
+	// The centre target (index 0 of the layout) when it was kept in the fit.
+	if (kept_calibration > 0 && kept_index[0] == 0) {
+		const Angles c = corrected_angles(fit, measured[0], head[0]);
+		fit.has_centre_residual = true;
+		fit.centre_residual = { c.yaw - target[0].yaw, c.pitch - target[0].pitch };
+	}
 	if (kept > kept_calibration) {
 		double deg = 0.0, px = 0.0;
 		for (int k = kept_calibration; k < kept; ++k) {
 			const int v = kept_index[k] - config_.targets;
-			const Angles c = apply_fit(fit, measured[k]);
+			const Angles c = corrected_angles(fit, measured[k], head[k]);
 			deg += angle_deg(angles_direction(c), angles_direction(target[k]));
 			const ScreenPoint p = corrected_point(screen_, fit, origin[k],
-							      collected_[kept_index[k]].frame, measured[k]);
+							      collected_[kept_index[k]].frame, measured[k],
+							      head[k]);
 			const std::array<double, 2> t = validation_target(config_, v);
 			px += p.hit ? std::hypot(p.x_px - t[0] * screen_.width_px,
 						 p.y_px - t[1] * screen_.height_px)
@@ -667,6 +855,96 @@ bool Calibrator::finish()
 		fit.validation_px = px / (kept - kept_calibration);
 	}
 	return done(fit);
+}
+
+bool Calibrator::fit_head_compensation(const PointerFit &fit, const Angles &reference,
+				       HeadCompensation &out)
+{
+	out = HeadCompensation();
+	const int n = sweep_n_;
+	Angles low{ 1e9, 1e9 }, high{ -1e9, -1e9 };
+	for (int i = 0; i < n; ++i) {
+		const double dy = sweep_[i].head.yaw - reference.yaw;
+		const double dp = sweep_[i].head.pitch - reference.pitch;
+		low = { std::min(low.yaw, dy), std::min(low.pitch, dp) };
+		high = { std::max(high.yaw, dy), std::max(high.pitch, dp) };
+	}
+	status_.sweep_samples = n;
+	status_.sweep_yaw_deg = n > 0 ? (high.yaw - low.yaw) / kDeg : 0.0;
+	status_.sweep_pitch_deg = n > 0 ? (high.pitch - low.pitch) / kDeg : 0.0;
+	if (n < kHeadSweepMinSamples || status_.sweep_yaw_deg < kHeadSweepMinYawDeg ||
+	    status_.sweep_pitch_deg < kHeadSweepMinPitchDeg) {
+		std::snprintf(status_.head_note, sizeof(status_.head_note),
+			      "no head compensation: the sweep turned the head %.1f deg in yaw and "
+			      "%.1f in pitch over %d samples, it needs %.0f, %.0f and %d",
+			      status_.sweep_yaw_deg, status_.sweep_pitch_deg, n, kHeadSweepMinYawDeg,
+			      kHeadSweepMinPitchDeg, kHeadSweepMinSamples);
+		return false;
+	}
+	// Least squares of the sweep's error (the map's output less the centre
+	// target) over (1, turn terms); the constant is the map's own error at
+	// the centre and stays with the map. A second pass leaves out samples
+	// over three times the first's RMS (a tracking glitch) and 1 deg.
+	using Vec6 = Eigen::Matrix<double, 6, 1>;
+	Eigen::Matrix<double, 6, 2> x = Eigen::Matrix<double, 6, 2>::Zero();
+	double limit = 1e9, rms = 0.0;
+	for (int pass = 0; pass < 2; ++pass) {
+		Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
+		Eigen::Matrix<double, 6, 2> atb = Eigen::Matrix<double, 6, 2>::Zero();
+		int used = 0;
+		for (int i = 0; i < n; ++i) {
+			const SweepSample &s = sweep_[i];
+			const Angles c = apply_fit(fit, s.measured);
+			const Eigen::RowVector2d e(c.yaw - s.target.yaw, c.pitch - s.target.pitch);
+			const std::array<double, 5> t = head_terms(s.head.yaw - reference.yaw,
+								   s.head.pitch - reference.pitch);
+			const Vec6 row(1.0, t[0], t[1], t[2], t[3], t[4]);
+			if (pass > 0 && (e - row.transpose() * x).norm() > limit)
+				continue;
+			ata += row * row.transpose();
+			atb += row * e;
+			++used;
+		}
+		if (used < kHeadSweepMinSamples) {
+			std::snprintf(status_.head_note, sizeof(status_.head_note),
+				      "no head compensation: %d of the sweep's %d samples agree", used, n);
+			return false;
+		}
+		x = ata.ldlt().solve(atb);
+		double sum = 0.0;
+		int kept = 0;
+		for (int i = 0; i < n; ++i) {
+			const SweepSample &s = sweep_[i];
+			const Angles c = apply_fit(fit, s.measured);
+			const Eigen::RowVector2d e(c.yaw - s.target.yaw, c.pitch - s.target.pitch);
+			const std::array<double, 5> t = head_terms(s.head.yaw - reference.yaw,
+								   s.head.pitch - reference.pitch);
+			const Vec6 row(1.0, t[0], t[1], t[2], t[3], t[4]);
+			const double r = (e - row.transpose() * x).norm();
+			if (r <= limit) {
+				sum += r * r;
+				++kept;
+			}
+		}
+		rms = std::sqrt(sum / std::max(kept, 1));
+		limit = std::max(3.0 * rms, kDeg);
+	}
+	if (!x.allFinite()) {
+		std::snprintf(status_.head_note, sizeof(status_.head_note),
+			      "no head compensation: the sweep's fit is singular");
+		return false;
+	}
+	out.valid = true;
+	out.reference = reference;
+	out.low = low;
+	out.high = high;
+	for (int i = 0; i < 5; ++i) {
+		out.yaw[i] = x(i + 1, 0);
+		out.pitch[i] = x(i + 1, 1);
+	}
+	status_.head_residual_deg = rms / kDeg;
+	status_.head_note[0] = '\0';
+	return true;
 }
 
 void FixationStabiliser::configure(double radius_px, int frames)
@@ -744,7 +1022,7 @@ bool Pointer::map(const PointerRay &ray, ScreenPoint &point) const
 	if (!ray.valid)
 		return false;
 	const Angles m = direction_angles(mul_transposed(ray.frame, ray.dir));
-	point = corrected_point(screen_, fit_, ray.origin_mm, ray.frame, m);
+	point = corrected_point(screen_, fit_, ray.origin_mm, ray.frame, m, head_angles(ray.frame));
 	return point.hit;
 }
 

@@ -41,6 +41,28 @@ enum class CalibrationModel : std::uint8_t { Affine, Bilinear };
 const char *calibration_model_name(CalibrationModel model);
 bool parse_calibration_model(std::string_view text, CalibrationModel &model);
 
+// The head compensation of a gaze calibration (CalibrationConfig::
+// head_sweep_s, docs/POINTER.md "Head compensation"): the error of the
+// corrected gaze that moves with the estimated head pose. The landmarks and
+// the head pose fitted to them do not carry a head turn exactly, so the
+// eyeball centres, and with them the gaze, move by about 0.7 deg per degree
+// of head yaw. A head sweep while the user looks at the centre target
+// measures that error as a quadratic in the head's turn from where it was
+// calibrated, and it is subtracted from then on.
+struct HeadCompensation {
+	bool valid = false;
+	Angles reference;                  // the head's forward axis during the calibration, rad
+	Angles low, high;                  // the sweep's range of the turn, rad; a turn beyond is clamped
+	// error = c . (dy, dp, dy^2, dp^2, dy dp) with (dy, dp) the turn, rad
+	std::array<double, 5> yaw{}, pitch{};
+};
+
+// The head's forward axis (-z of the head frame) in the camera frame, from a
+// camera_from_head rotation (row-major).
+Angles head_angles(const std::array<double, 9> &camera_from_head);
+// The error c(turn) of compensation at the head angles head (clamped to its range).
+Angles head_compensation_error(const HeadCompensation &compensation, const Angles &head);
+
 // The correction: corrected = A * (1, yaw, pitch, yaw * pitch) in the fit
 // frame, which is the head frame for the gaze source (so head rotation after
 // the calibration is carried by the 3D model) and the camera frame for the
@@ -57,9 +79,17 @@ struct PointerFit {
 	double fit_rms_deg = 0.0;         // on those fixations
 	double validation_deg = -1.0;     // mean on the validation fixations, -1: none
 	double validation_px = -1.0;
+	HeadCompensation head;            // gaze source only, after a head sweep
+	// The fit's own error at the centre target when it was fitted (its
+	// output less the target, rad): a drift correction takes out the change
+	// since then, not this (one target's residual is about the fit's RMS).
+	bool has_centre_residual = false;
+	Angles centre_residual;
 };
 
 Angles apply_fit(const PointerFit &fit, const Angles &measured);
+// apply_fit() less the head compensation's error at the head angles head.
+Angles corrected_angles(const PointerFit &fit, const Angles &measured, const Angles &head);
 
 // Least squares of target = A * (1, measured, [yaw pitch]) over n pairs.
 // False with error when n is below 3 (affine) or 5 (bilinear, so that one
@@ -83,7 +113,7 @@ bool parse_pointer_fit(std::string_view text, PointerFit &fit, std::string &erro
 // the fit frame and whether the eyes allow a fixation sample.
 struct PointerRay {
 	bool valid = false;
-	bool fixation_ok = false;          // eyes open, gaze measured (not held)
+	bool fixation_ok = false;          // eyes open, gaze measured (not held), head pose settled
 	std::array<double, 3> origin_mm{};
 	std::array<double, 3> dir{};       // camera coordinates, unit
 	std::array<double, 9> frame{};     // camera_from_fit-frame, row-major
@@ -116,8 +146,28 @@ struct CalibrationConfig {
 	// the gaze misreads (a corner where the eye is foreshortened) otherwise
 	// tilts the whole map (docs/POINTER.md, "Outlier targets"). 0: off.
 	double outlier_factor = 2.5;
+	// Gaze source: after the validation targets the cursor goes back to the
+	// centre for settle_s and then this long, while the user keeps looking
+	// at it and turns the head slowly left, right, up, down and round; its
+	// samples fit the head compensation (HeadCompensation). 0: no sweep.
+	double head_sweep_s = 0.0;
 };
 inline constexpr double kOutlierMinDeg = 1.0;
+// A sweep whose head turned less than this (range, deg) in yaw or pitch, or
+// that gave fewer samples, fits no head compensation: a quadratic over a
+// smaller range would extrapolate its noise.
+inline constexpr double kHeadSweepMinYawDeg = 8.0;
+inline constexpr double kHeadSweepMinPitchDeg = 4.0;
+inline constexpr int kHeadSweepMinSamples = 60;
+// The compensation is of a turn from a head kept still for the targets: one
+// that moved more than this (deg, a target's mean head pose from the
+// targets' mean) between them has its map absorb part of the same error,
+// and the two fitted together came out worse than the map alone (with the
+// head following the targets on the scenario: validation 109 px, 31
+// without the sweep).
+inline constexpr double kHeadSweepMaxTargetSpreadDeg = 3.0;
+// 30 s at 30 fps; a longer sweep's later samples are not used.
+inline constexpr int kMaxHeadSweepSamples = 900;
 
 // Target i of the layout, normalised 0..1 screen position; validation
 // targets sit between the calibration targets.
@@ -144,6 +194,14 @@ struct CalibrationStatus {
 	// moves the fit in use by the offset found there.
 	bool drift = false;
 	double drift_deg = 0.0;            // the offset taken out
+	// The head sweep (head_sweep_s): running, its samples and range, and
+	// whether it gave a compensation; head_note says why not when it did not.
+	bool sweeping = false;
+	int sweep_samples = 0;
+	double sweep_yaw_deg = 0.0, sweep_pitch_deg = 0.0;
+	bool head_compensated = false;
+	double head_residual_deg = 0.0;    // RMS of the sweep's error after the compensation
+	char head_note[160] = {};
 	bool good = false;                 // validated and validation_deg <= good_deg
 	char reason[120] = {};             // why it failed
 };
@@ -178,10 +236,18 @@ private:
 		int n = 0;
 		Angles measured_sum;
 		Angles target_sum;
+		Angles head_sum;
 		std::array<double, 3> origin_sum{};
 		std::array<double, 9> frame{};
 	};
+	struct SweepSample {
+		Angles measured, target, head;
+	};
 	void begin_target(int index, std::int64_t t_ns);
+	// The sweep's compensation for fit (its map without one), or false with
+	// status_.head_note.
+	bool fit_head_compensation(const PointerFit &fit, const Angles &reference,
+				   HeadCompensation &out);
 	void fail(const char *why);
 	// The calibration target (of n, index into the arrays) whose leave-one-out
 	// error marks it an outlier, or -1.
@@ -203,6 +269,8 @@ private:
 	std::int64_t last_ns_ = 0;
 	std::array<double, 3> last_dir_{};
 	std::array<Collected, kMaxCalibrationTargets + kMaxValidationTargets> collected_{};
+	std::array<SweepSample, kMaxHeadSweepSamples> sweep_{};
+	int sweep_n_ = 0;
 };
 
 // Fixation stabiliser: while the unsmoothed point stays within radius_px of

@@ -454,6 +454,7 @@ const std::vector<Key> &keys()
 		{ "pointer", "target_margin", number(0.0, 0.4, [](Config &c, double v) { c.pointer.calibration.margin = v; }) },
 		{ "pointer", "settle_ms", integer(0, 10000, [](Config &c, std::int64_t v) { c.pointer.calibration.settle_s = double(v) * 1e-3; }) },
 		{ "pointer", "collect_ms", integer(100, 10000, [](Config &c, std::int64_t v) { c.pointer.calibration.collect_s = double(v) * 1e-3; }) },
+		{ "pointer", "head_sweep_ms", integer(0, 30000, [](Config &c, std::int64_t v) { c.pointer.calibration.head_sweep_s = double(v) * 1e-3; }) },
 		{ "pointer", "min_samples", integer(1, 1000, [](Config &c, std::int64_t v) { c.pointer.calibration.min_samples = int(v); }) },
 		{ "pointer", "max_retries", integer(0, 10, [](Config &c, std::int64_t v) { c.pointer.calibration.max_retries = int(v); }) },
 		{ "pointer", "max_skipped", integer(0, algo::kMaxCalibrationTargets + algo::kMaxValidationTargets, [](Config &c, std::int64_t v) { c.pointer.calibration.max_skipped = int(v); }) },

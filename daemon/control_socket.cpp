@@ -296,6 +296,7 @@ std::string format_status_reply(const ControlStatus &s, std::int64_t now_ns)
 		c.add("state", s.calibration.state);
 		c.add("residual_deg", s.calibration.residual_deg >= 0.0 ? s.calibration.residual_deg : NAN);
 		c.add("residual_px", s.calibration.residual_px >= 0.0 ? s.calibration.residual_px : NAN);
+		c.add("head_compensated", s.calibration.head_compensated);
 		c.close();
 	}
 	o.key("hid");

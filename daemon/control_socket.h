@@ -48,6 +48,7 @@ struct CalibrationStatus {
 	char state[24] = "none";
 	double residual_deg = -1.0;   // < 0: not measured
 	double residual_px = -1.0;
+	bool head_compensated = false; // the fit carries a head sweep's compensation
 };
 
 // What `status` reports; fixed size so the loop copies it without allocating.

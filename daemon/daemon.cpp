@@ -134,6 +134,7 @@ CalibrationStatus control_calibration(const PointerOutput &pointer)
 		state = fit.validation_deg < 0.0 ? "fitted" : poor ? "poor" : "calibrated";
 		out.residual_deg = fit.validation_deg;
 		out.residual_px = fit.validation_px;
+		out.head_compensated = fit.head.valid;
 	}
 	std::snprintf(out.state, sizeof(out.state), "%s", state);
 	return out;

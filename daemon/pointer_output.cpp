@@ -157,7 +157,17 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 	if (!settings_.enabled)
 		return;
 	bool start = start_requested_.exchange(false) || (first_frame_ && settings_.calibrate_on_start);
-	bool drift = drift_requested_.exchange(false) || (first_frame_ && settings_.drift_on_start);
+	// drift_on_start: once the head pose and (gaze source) the gaze have
+	// settled; a correction on the first frames measures a look that reads
+	// degrees apart a second later (docs/POINTER.md, "Drift correction").
+	if (first_frame_ && settings_.drift_on_start)
+		drift_on_settle_ = true;
+	bool drift = drift_requested_.exchange(false);
+	if (drift_on_settle_ && result.face && result.head.valid && result.head.identity_fixed &&
+	    (settings_.pointer.source != algo::PointerSource::Gaze || result.gaze.settled)) {
+		drift = true;
+		drift_on_settle_ = false;
+	}
 	first_frame_ = false;
 	const auto rising = [&](ResultField field, bool &was_on) {
 		bool valid = false;
@@ -175,9 +185,13 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 	button_presses_ = button_presses;
 	if (start && !calibrator_.running()) {
 		calibrator_.start(result.t_ns);
-		GAZED_LOG_INFO("pointer: calibration started (%d + %d targets)",
+		GAZED_LOG_INFO("pointer: calibration started (%d + %d targets%s)",
 			       calibrator_.status().total - settings_.calibration.validation_targets,
-			       settings_.calibration.validation_targets);
+			       settings_.calibration.validation_targets,
+			       settings_.calibration.head_sweep_s > 0.0 &&
+					       settings_.pointer.source == algo::PointerSource::Gaze
+				       ? ", then a head sweep at the centre"
+				       : "");
 	} else if (drift && !calibrator_.running()) {
 		// A full calibration asked on the same frame wins.
 		calibrator_.start_drift(result.t_ns, pointer_.fit());
@@ -211,6 +225,13 @@ void PointerOutput::update(algo::FrameResult &result, std::uint64_t button_press
 				GAZED_LOG_INFO("pointer: calibration target %d left out of the fit: %.2f deg "
 					       "off the fit on the others, their median %.2f deg",
 					       s.outlier_target, s.outlier_deg, s.outlier_median_deg);
+			if (s.head_compensated)
+				GAZED_LOG_INFO("pointer: head compensation from the sweep: %.1f deg yaw by "
+					       "%.1f deg pitch, %d samples, %.2f deg RMS left",
+					       s.sweep_yaw_deg, s.sweep_pitch_deg, s.sweep_samples,
+					       s.head_residual_deg);
+			else if (s.head_note[0])
+				GAZED_LOG_WARN("pointer: %s", s.head_note);
 		} else {
 			++failures_;
 			GAZED_LOG_WARN("pointer: %s failed: %s; keeping the previous mapping",

@@ -66,6 +66,7 @@ private:
 	bool drift_field_was_on_ = false;
 	std::uint64_t button_presses_ = 0;
 	bool first_frame_ = true;
+	bool drift_on_settle_ = false;     // drift_on_start waits for a settled gaze
 	int calibrations_ = 0;
 	int failures_ = 0;
 };

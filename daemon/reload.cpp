@@ -98,10 +98,10 @@ bool same(const PointerSettings &a, const PointerSettings &b)
 				q.joystick_gain, q.joystick_dead_zone_deg) &&
 	       std::tie(c.targets, c.model, c.validation_targets, c.margin, c.settle_s, c.collect_s,
 			c.min_samples, c.max_retries, c.max_skipped, c.saccade_deg_s, c.good_deg,
-			c.outlier_factor) ==
+			c.outlier_factor, c.head_sweep_s) ==
 		       std::tie(d.targets, d.model, d.validation_targets, d.margin, d.settle_s,
 				d.collect_s, d.min_samples, d.max_retries, d.max_skipped, d.saccade_deg_s,
-				d.good_deg, d.outlier_factor);
+				d.good_deg, d.outlier_factor, d.head_sweep_s);
 }
 
 std::string join(const std::vector<std::string> &parts)

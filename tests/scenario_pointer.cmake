@@ -75,28 +75,71 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   gazed_known_failing(pointer_scenario_gaze_still_pointing "lag 0.58 s, limit 0.25 s (test fixations 43.5 / 84.5 px and jitter 6.1 px within; 10 of 13 seeds within every limit)")
   # The same still-head calibration, then the head turned by 5 deg yaw and
   # -3 deg pitch for the test fixations (a user who settles differently
-  # after calibrating; docs/POINTER.md, "Drift correction"):
+  # after calibrating; docs/POINTER.md, "The head moved after the
+  # calibration"), and once not turned (0 / 0):
   # - _moved_fixations: the calibration alone, known-failing (the gaze
   #   pointer moves with the head pose);
   # - _drift_pointing: a second recording from the turned head that starts
   #   with the calibration and a drift correction (drift_on_start, one
-  #   target at the centre): every pointing limit.
-  set(pointer_moved_dir ${PROJECT_BINARY_DIR}/pointer_scenario_moved)
-  add_test(NAME pointer_scenario_moved_sequence
-    COMMAND pointer_scenario make ${pointer_moved_dir} 5 moved 5 -3)
-  set_tests_properties(pointer_scenario_moved_sequence PROPERTIES LABELS scenario
-    FIXTURES_SETUP pointer_moved_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
-  foreach(variant moved_fixations drift_pointing)
+  #   target at the centre), known-failing: the change at the centre is not
+  #   the change at the other targets;
+  # - _unmoved_drift_pointing: the drift correction when nothing moved
+  #   keeps every limit (before the fit's own centre residual was kept, it
+  #   shifted the screen by it: 137 px).
+  set(still_head_env "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes};GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
+  foreach(turn moved unmoved)
+    if(turn STREQUAL "moved")
+      set(make_turn 5 -3)
+    else()
+      set(make_turn 0 0)
+    endif()
+    add_test(NAME pointer_scenario_${turn}_sequence
+      COMMAND pointer_scenario make ${PROJECT_BINARY_DIR}/pointer_scenario_${turn} 5 moved ${make_turn})
+    set_tests_properties(pointer_scenario_${turn}_sequence PROPERTIES LABELS scenario
+      FIXTURES_SETUP pointer_${turn}_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  endforeach()
+  foreach(variant moved_fixations drift_pointing unmoved_drift_pointing)
+    set(turn moved)
     if(variant STREQUAL "moved_fixations")
       set(run gaze fixations)
     else()
       set(run gaze-drift all)
+      if(variant STREQUAL "unmoved_drift_pointing")
+        set(turn unmoved)
+      endif()
     endif()
     add_test(NAME pointer_scenario_gaze_${variant}
-      COMMAND pointer_scenario run ${pointer_moved_dir} ${run})
+      COMMAND pointer_scenario run ${PROJECT_BINARY_DIR}/pointer_scenario_${turn} ${run})
     set_tests_properties(pointer_scenario_gaze_${variant} PROPERTIES LABELS scenario
-      FIXTURES_REQUIRED pointer_moved_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
-      ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes};GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
+      FIXTURES_REQUIRED pointer_${turn}_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
+      ENVIRONMENT "${still_head_env}")
   endforeach()
-  gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 121.6 / 160.1 px, limits 60 / 100 px, after a head turn of 5 / -3 deg (the drift correction: _drift_pointing)")
+  gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 122.8 / 161.9 px, limits 60 / 100 px, after a head turn of 5 / -3 deg")
+  gazed_known_failing(pointer_scenario_gaze_drift_pointing "test fixations 105.7 / 134.9 px after the drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg (1 of 13 seeds within every limit)")
+  # The same, with a head sweep at the centre after the validation targets
+  # (head_sweep_ms; docs/POINTER.md, "Head compensation"):
+  # - _sweep_calibration: the calibration with its compensation;
+  # - _sweep_fixations and _sweep_drift_pointing: the compensation alone and
+  #   with a drift correction after it, known-failing.
+  set(pointer_sweep_dir ${PROJECT_BINARY_DIR}/pointer_scenario_sweep)
+  add_test(NAME pointer_scenario_sweep_sequence
+    COMMAND pointer_scenario make ${pointer_sweep_dir} 5 moved-sweep 5 -3)
+  set_tests_properties(pointer_scenario_sweep_sequence PROPERTIES LABELS scenario
+    FIXTURES_SETUP pointer_sweep_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  foreach(variant sweep_calibration sweep_fixations sweep_drift_pointing)
+    if(variant STREQUAL "sweep_calibration")
+      set(run gaze-sweep calibration)
+    elseif(variant STREQUAL "sweep_fixations")
+      set(run gaze-sweep fixations)
+    else()
+      set(run gaze-sweep-drift all)
+    endif()
+    add_test(NAME pointer_scenario_gaze_${variant}
+      COMMAND pointer_scenario run ${pointer_sweep_dir} ${run})
+    set_tests_properties(pointer_scenario_gaze_${variant} PROPERTIES LABELS scenario
+      FIXTURES_REQUIRED pointer_sweep_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
+      ENVIRONMENT "${still_head_env}")
+  endforeach()
+  gazed_known_failing(pointer_scenario_gaze_sweep_fixations "test fixations 77.1 / 135.5 px, limits 60 / 100 px, after a head turn of 5 / -3 deg with the head compensation (122.8 / 161.9 without)")
+  gazed_known_failing(pointer_scenario_gaze_sweep_drift_pointing "test fixations 109.3 / 149.2 px with the head compensation and a drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg")
 endif()

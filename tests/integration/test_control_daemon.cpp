@@ -592,10 +592,26 @@ TEST_F(ControlDaemon, CalibrateStartsThePointerCalibration)
 	r = ctl("profile fitted");
 	ASSERT_EQ(r.exit_code, 0) << r.err;
 	EXPECT_EQ(state_becomes("calibrated"), "calibrated");
+	EXPECT_FALSE(status()["calibration"]["head_compensated"].get<bool>());
 	r = ctl("calibrate drift");
 	EXPECT_EQ(r.exit_code, 0) << r.err;
 	EXPECT_NE(r.out.find("look at the centre target"), std::string::npos) << r.out;
 	EXPECT_EQ(state_becomes("running"), "running");
+
+	// A gaze calibration with a head sweep's compensation says so.
+	write_text(dir_ + "/compensated.cal",
+		   "gazed-pointer-calibration 1\nsource gaze\nyaw 0.04 1.14 -0.03\n"
+		   "pitch 0.16 -0.16 1.03\ntargets 9\nfit_rms_deg 1.81\n"
+		   "validation_deg 1.16\nvalidation_px 45.65\n"
+		   "head_reference -0.24 0.14 -0.2 0.2 -0.12 0.1\n"
+		   "head_yaw 0.65 -0.02 -0.9 -1.28 -0.59\nhead_pitch 0.16 0.15 1.1 1.77 0.83\nend\n");
+	write_text(dir_ + "/profiles/compensated.toml",
+		   "[pointer]\nenabled = true\nsource = \"gaze\"\ncalibration_file = \"" + dir_ +
+			   "/compensated.cal\"\n");
+	r = ctl("profile compensated");
+	ASSERT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_EQ(state_becomes("calibrated"), "calibrated");
+	EXPECT_TRUE(status()["calibration"]["head_compensated"].get<bool>());
 	r = ctl("profile default");
 	ASSERT_EQ(r.exit_code, 0) << r.err;
 }

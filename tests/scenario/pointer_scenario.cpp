@@ -4,7 +4,7 @@
 // the calibration residual it reports, the pointer's accuracy on the test
 // fixations, its jitter during fixations and its lag after target changes.
 //
-//   pointer_scenario make DIR [SEED [still|moved|follow-moved [YAW PITCH]]]
+//   pointer_scenario make DIR [SEED [still|moved|follow-moved|moved-sweep [YAW PITCH]]]
 //                                        write DIR/pointer.gzrec (+ truth) for the
 //                                        head and DIR/pointer-gaze.gzrec for the
 //                                        gaze; the sensor noise's seed, 5 by
@@ -17,9 +17,13 @@
 //                                        for the test fixations (a user who settles
 //                                        differently after calibrating), gaze only;
 //                                        follow-moved: the same after a calibration
-//                                        the head follows
+//                                        the head follows; moved-sweep: moved, with a
+//                                        head sweep at the centre after the
+//                                        validation targets; follow-sweep: the head
+//                                        following the targets, with the sweep
 //   pointer_scenario wiring DIR          calibration shown, saved, reloaded
-//   pointer_scenario run DIR head|gaze|gaze-drift [calibration|pointing|fixations]
+//   pointer_scenario run DIR head|gaze|gaze-drift|gaze-sweep|gaze-sweep-drift
+//                        [calibration|pointing|fixations]
 //                                        run gazed on it and check the limits:
 //                                        the calibration's (it completed, its
 //                                        validation error), the pointing's
@@ -29,7 +33,10 @@
 //                                        (after make ... moved): the gaze run's
 //                                        calibration re-centred (drift_on_start) on
 //                                        DIR/pointer-gaze-drift.gzrec, whose test
-//                                        fixations are checked
+//                                        fixations are checked; gaze-sweep and
+//                                        gaze-sweep-drift (after make ... moved-sweep):
+//                                        the same with head_sweep_ms (the head
+//                                        compensation)
 //
 // Exit 0 pass, 1 a limit missed or a step failed, 77 skipped (no photo or
 // model). Every figure is printed. For experiments, GAZED_SCENARIO_TRACKER_KEYS,
@@ -88,9 +95,28 @@ constexpr double kYawPerScreen = -28.0, kPitchPerScreen = 18.0;
 // The moved-head recording's head pose for its test fixations by default
 // (deg, from the calibration's).
 constexpr double kMovedYaw = 10.0, kMovedPitch = -6.0;
-// The drift recording's centre fixation before its test fixations: one
-// target's settle and collect, and a margin for the gesture's frame.
-constexpr double kDriftHold = kSettle + kCollect + 0.2;
+// The drift recording's centre fixation before its test fixations: the
+// wait for a settled gaze (drift_on_start starts then: about 60 frames with
+// two_eye_disparity_frames = 50), one target's settle and collect, and a margin.
+constexpr double kDriftWait = 2.2;
+constexpr double kDriftHold = kDriftWait + kSettle + kCollect + 0.2;
+// The head sweep of a moved-sweep recording (docs/POINTER.md, "Head
+// compensation"): after the validation targets the user looks at the centre
+// and, after the settle, turns the head (deg from the calibration's pose,
+// ramp s) left and right, up and down, then round. [pointer] head_sweep_ms
+// of its runs is kHeadSweep: the last pose is held until it ends.
+struct SweepStep {
+	double yaw, pitch, ramp;
+};
+const std::vector<SweepStep> kSweepSteps = {
+	{ -10, 0, 0.8 },   { 10, 0, 1.6 },	{ 0, 0, 0.8 },	   { 0, -6, 0.6 },   { 0, 6, 1.2 },
+	{ 0, 0, 0.6 },	   { 10, 0, 0.8 },	{ 7.1, 4.2, 0.5 }, { 0, 6, 0.5 },    { -7.1, 4.2, 0.5 },
+	{ -10, 0, 0.5 },   { -7.1, -4.2, 0.5 }, { 0, -6, 0.5 },	   { 7.1, -4.2, 0.5 }, { 10, 0, 0.5 },
+	{ 0, 0, 0.8 },
+};
+constexpr double kHeadSweep = 12.0;
+// The script's marker of a recording with the sweep (its runs' timing).
+const char *kSweepMarker = "# head sweep";
 // [tracker] landmark_inits of the head run: 9 averaged landmark predictions.
 constexpr int kHeadLandmarkInits = 9;
 // [pointer] fixation_radius_px of the head run, as README's head pointer
@@ -122,7 +148,29 @@ struct HeadScript {
 	Head calibration = Head::Following;
 	Head tests = Head::Following;
 	double moved_yaw = kMovedYaw, moved_pitch = kMovedPitch;   // Head::Moved, deg
+	bool sweep = false;        // a head sweep after the validation targets
 };
+
+// The sweep: the eyes on the centre target, the head still for the settle,
+// then kSweepSteps, held to kHeadSweep.
+std::string head_sweep()
+{
+	const algo::ScreenGeometry s = screen();
+	const auto p = algo::screen_pixel_to_camera(s, 0.5 * s.width_px, 0.5 * s.height_px);
+	char text[200];
+	std::snprintf(text, sizeof(text), "%s\nsaccade x=%.1f y=%.1f z=%.1f dur=0.05\nfixate dur=%.3f\n",
+		      kSweepMarker, p[0], p[1], p[2], kSettle - 0.05);
+	std::string out = text;
+	double t = 0.0;
+	for (const SweepStep &step : kSweepSteps) {
+		std::snprintf(text, sizeof(text), "head yaw=%.2f pitch=%.2f dur=%.2f\n", step.yaw,
+			      step.pitch, step.ramp);
+		out += text;
+		t += step.ramp;
+	}
+	std::snprintf(text, sizeof(text), "fixate dur=%.3f\n", kHeadSweep - t);
+	return out + text;
+}
 
 // One step of the script: look (eyes) at a screen fraction and point the
 // head there, keep it still, or hold it at the moved pose.
@@ -173,6 +221,8 @@ int make(const std::string &dir, int seed, const HeadScript &head)
 		script += move_to(algo::calibration_target(c, i), kSettle + kCollect, head.calibration, head);
 	for (int i = 0; i < kValidation; ++i)
 		script += move_to(algo::validation_target(c, i), kSettle + kCollect, head.calibration, head);
+	if (head.sweep)
+		script += head_sweep();
 	for (const auto &t : kTests)
 		script += move_to(t, kTestHold, head.tests, head);
 	// The head pointer needs the head to move: no head recording for a still head.
@@ -227,9 +277,20 @@ int check(bool ok, const char *what, double value, double limit, const char *uni
 // (drift_on_start); its test fixations are checked.
 int run(const std::string &dir, const std::string &run_source, const std::string &checks)
 {
-	const bool drift = run_source == "gaze-drift";
-	const std::string source = drift ? "gaze" : run_source;
+	const bool drift = run_source == "gaze-drift" || run_source == "gaze-sweep-drift";
+	const bool sweep = run_source == "gaze-sweep" || run_source == "gaze-sweep-drift";
+	const std::string source = run_source == "head" ? "head" : "gaze";
 	const std::string rec = dir + (source == "head" ? "/pointer.gzrec" : "/pointer-gaze.gzrec");
+	// The sweep moves the test fixations in time: a run and its recording
+	// agree on it.
+	const bool has_sweep = test::read_file(dir + "/pointer-gaze.script").find(kSweepMarker) !=
+			       std::string::npos;
+	if (source == "gaze" && std::filesystem::exists(rec) && sweep != has_sweep) {
+		std::printf("FAIL: %s %s a head sweep: run it with %s\n", rec.c_str(),
+			    has_sweep ? "has" : "has no",
+			    has_sweep ? "gaze-sweep or gaze-sweep-drift" : "gaze or gaze-drift (or make DIR SEED moved-sweep)");
+		return 2;
+	}
 	if (drift && !std::filesystem::exists(dir + "/pointer-gaze-drift.gzrec")) {
 		std::printf("skipped: %s/pointer-gaze-drift.gzrec missing (make DIR SEED moved)\n",
 			    dir.c_str());
@@ -271,6 +332,8 @@ int run(const std::string &dir, const std::string &run_source, const std::string
 		       << kValidation << "\nsettle_ms = " << int(kSettle * 1000) << "\ncollect_ms = "
 		       << int(kCollect * 1000) << "\nmin_samples = " << kMinSamples
 		       << "\nmax_retries = 0\nmax_skipped = " << kMaxSkipped << "\n";
+		if (sweep)
+			config << "head_sweep_ms = " << int(kHeadSweep * 1000) << "\n";
 		if (head)
 			config << unless_given(pointer_keys, "fixation_radius_px = " +
 								     std::to_string(kHeadFixationRadius))
@@ -333,7 +396,9 @@ int run(const std::string &dir, const std::string &run_source, const std::string
 		}
 		samples.push_back(s);
 	}
-	const double test_start = drift ? kDriftHold : (kTargets + kValidation) * (kSettle + kCollect);
+	const double test_start = drift ? kDriftHold
+				  : (kTargets + kValidation) * (kSettle + kCollect) +
+					    (sweep ? kSettle + kHeadSweep : 0.0);
 	const algo::ScreenGeometry s = screen();
 
 	// Per test fixation: accuracy and jitter over its still part (the last
@@ -521,6 +586,10 @@ int main(int argc, char **argv)
 			head = { Head::Still, Head::Moved };
 		else if (kind == "follow-moved")
 			head = { Head::Following, Head::Moved };
+		else if (kind == "moved-sweep")
+			head = { Head::Still, Head::Moved, kMovedYaw, kMovedPitch, true };
+		else if (kind == "follow-sweep")
+			head = { Head::Following, Head::Following, kMovedYaw, kMovedPitch, true };
 		else if (!kind.empty())
 			argc = 0;   // usage
 		if (argc == 7 && head.tests == Head::Moved) {
@@ -536,12 +605,14 @@ int main(int argc, char **argv)
 		return wiring(argv[2]);
 	const std::string source = argc > 3 ? argv[3] : "", checks = argc > 4 ? argv[4] : "all";
 	if (mode == "run" && (argc == 4 || argc == 5) &&
-	    (source == "head" || source == "gaze" || source == "gaze-drift") &&
+	    (source == "head" || source == "gaze" || source == "gaze-drift" ||
+	     source == "gaze-sweep" || source == "gaze-sweep-drift") &&
 	    (checks == "all" || checks == "calibration" || checks == "pointing" ||
 	     checks == "fixations"))
 		return run(argv[2], source, checks);
-	std::fprintf(stderr, "usage: pointer_scenario make DIR [SEED [still|moved|follow-moved "
-			     "[YAW PITCH]]] | wiring DIR | "
-			     "run DIR head|gaze|gaze-drift [calibration|pointing|fixations]\n");
+	std::fprintf(stderr, "usage: pointer_scenario make DIR [SEED [still|moved|follow-moved|"
+			     "moved-sweep|follow-sweep [YAW PITCH]]] | wiring DIR | "
+			     "run DIR head|gaze|gaze-drift|gaze-sweep|gaze-sweep-drift "
+			     "[calibration|pointing|fixations]\n");
 	return 2;
 }

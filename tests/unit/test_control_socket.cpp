@@ -334,6 +334,7 @@ TEST_F(ControlSocket, SessionRefusesRecordUnlessAllowedAndCallsTheCalibrateHook)
 	CalibrationStatus calibration;
 	std::snprintf(calibration.state, sizeof(calibration.state), "%s", "running");
 	calibration.residual_px = 12.5;
+	calibration.head_compensated = true;
 	session.set_calibration(calibration);
 	stop = false;
 	std::thread loop2([&] {
@@ -352,4 +353,5 @@ TEST_F(ControlSocket, SessionRefusesRecordUnlessAllowedAndCallsTheCalibrateHook)
 	EXPECT_EQ(status["calibration"]["state"].get<std::string>(), "running");
 	EXPECT_NEAR(status["calibration"]["residual_px"].get<double>(), 12.5, 1e-9);
 	EXPECT_TRUE(status["calibration"]["residual_deg"].is_null());
+	EXPECT_TRUE(status["calibration"]["head_compensated"].get<bool>());
 }

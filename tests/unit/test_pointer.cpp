@@ -73,7 +73,16 @@ struct User {
 	// Added to the measured head-frame angles: a posture change after the
 	// calibration reads as about an offset (docs/POINTER.md).
 	double bias_yaw_deg = 0.0, bias_pitch_deg = 0.0;
+	// An error that moves with the head (docs/POINTER.md, "Head
+	// compensation"): per degree of head yaw and pitch away from
+	// coupled_from, added to the measured yaw (deg/deg, and deg/deg^2 for
+	// yaw squared) and to the measured pitch.
+	double yaw_per_yaw = 0.0, yaw_per_pitch = 0.0, yaw_per_yaw2 = 0.0;
+	double pitch_per_yaw = 0.0, pitch_per_pitch = 0.0;
+	double coupled_from_yaw = 8.0, coupled_from_pitch = -5.0;
 	bool closed = false;
+	bool unsettled = false;   // the head pose's identity and focal not yet fixed
+	bool gaze_unsettled = false;   // GazeResult::settled false
 	std::mt19937 rng{ 7 };
 
 	FrameResult frame(std::int64_t t_ns, double x_px, double y_px)
@@ -82,6 +91,7 @@ struct User {
 		r.t_ns = t_ns;
 		r.face = true;
 		r.head.valid = true;
+		r.head.identity_fixed = !unsettled;
 		r.head.rotation = rotation_yaw_pitch(head_yaw, head_pitch);
 		r.head.t_mm = eyes_mm;
 		for (EyeResult &e : r.eyes) {
@@ -97,12 +107,17 @@ struct User {
 		Angles m = distort(direction_angles(mul_t(r.head.rotation, d)));
 		m.yaw += bias_yaw_deg * kDeg;
 		m.pitch += bias_pitch_deg * kDeg;
+		const double dy = head_yaw - coupled_from_yaw, dp = head_pitch - coupled_from_pitch;
+		m.yaw += (yaw_per_yaw * dy + yaw_per_pitch * dp + yaw_per_yaw2 * dy * dy) * kDeg;
+		m.pitch += (pitch_per_yaw * dy + pitch_per_pitch * dp) * kDeg;
 		std::normal_distribution<double> g(0.0, noise_deg * kDeg);
 		if (noise_deg > 0.0) {
 			m.yaw += g(rng);
 			m.pitch += g(rng);
 		}
 		r.gaze.valid = true;
+		r.gaze.calibrated = true;
+		r.gaze.settled = !gaze_unsettled;
 		r.gaze.origin_mm = eyes_mm;
 		r.gaze.dir = mul(r.head.rotation, angles_direction(m));
 		return r;
@@ -388,6 +403,25 @@ TEST(Calibrator, DriftCorrectionRecentresAShiftedCalibration)
 	EXPECT_LT(after, 15.0);
 	EXPECT_LT(corner_after, 15.0);
 
+	// The fit's own error at the centre is not drift: the correction keeps
+	// it. A fit whose residual says it read the centre 2 deg off, and which
+	// now reads it right, is moved back by those 2 deg.
+	ASSERT_TRUE(run.fit.has_centre_residual);
+	EXPECT_LT(std::hypot(run.fit.centre_residual.yaw, run.fit.centre_residual.pitch), 0.5 * kDeg);
+	PointerFit off = run.fit;
+	off.centre_residual.pitch += 2.0 * kDeg;
+	user.bias_yaw_deg = 0.0;
+	user.bias_pitch_deg = 0.0;
+	Calibrator same;
+	same.configure(config, user.screen, PointerSource::Gaze);
+	same.start_drift(0, off);
+	t = 0;
+	for (int f = 0; f < 30 * 10 && same.running(); ++f, t += kFrameNs)
+		same.update(t, pointer_ray(user.frame(t, centre[0], centre[1]), PointerSource::Gaze));
+	ASSERT_EQ(same.status().state, CalibrationState::Done) << same.status().reason;
+	EXPECT_NEAR(same.status().drift_deg, 2.0, 0.4);
+	EXPECT_NEAR(same.fit().pitch[0] - run.fit.pitch[0], 2.0 * kDeg, 0.3 * kDeg);
+
 	Calibrator none;
 	none.configure(config, user.screen, PointerSource::Gaze);
 	none.start_drift(0, PointerFit());
@@ -395,6 +429,175 @@ TEST(Calibrator, DriftCorrectionRecentresAShiftedCalibration)
 	EXPECT_NE(std::string(none.status().reason).find("needs a gaze calibration"),
 		  std::string::npos)
 		<< none.status().reason;
+}
+
+namespace {
+
+// A calibration whose head sweep (config.head_sweep_s) the simulated user
+// makes with sweep_yaw / sweep_pitch deg amplitudes about the calibration
+// pose: a slow oval, the eyes on the centre target throughout.
+CalRun calibrate_with_sweep(User &user, const CalibrationConfig &config, double sweep_yaw,
+			    double sweep_pitch, double follow_yaw = 0.0)
+{
+	Calibrator cal;
+	cal.configure(config, user.screen, PointerSource::Gaze);
+	cal.start(0);
+	const double yaw0 = user.head_yaw, pitch0 = user.head_pitch;
+	std::int64_t t = 0, sweep_start = -1;
+	CalRun run;
+	for (int f = 0; f < 30 * 120 && cal.running(); ++f, t += kFrameNs) {
+		if (cal.status().sweeping) {
+			if (sweep_start < 0)
+				sweep_start = t;
+			const double s = double(t - sweep_start) * 1e-9;
+			user.head_yaw = yaw0 + sweep_yaw * std::sin(2.0 * M_PI * s / 4.0);
+			user.head_pitch = pitch0 + sweep_pitch * std::sin(2.0 * M_PI * s / 2.7);
+		}
+		const std::array<double, 2> looking = cal.target_px();
+		// A head that turns towards each target by follow_yaw per screen width.
+		if (!cal.status().sweeping)
+			user.head_yaw = yaw0 + follow_yaw * (looking[0] / user.screen.width_px - 0.5);
+		cal.update(t, pointer_ray(user.frame(t, looking[0], looking[1]), PointerSource::Gaze));
+		run.frames = f;
+	}
+	user.head_yaw = yaw0;
+	user.head_pitch = pitch0;
+	run.status = cal.status();
+	run.fit = cal.fit();
+	return run;
+}
+
+double pointer_error_px(User &user, const PointerFit &fit, double x, double y)
+{
+	Pointer pointer;
+	pointer.configure(PointerConfig(), user.screen);
+	pointer.set_fit(fit);
+	ScreenPoint p;
+	EXPECT_TRUE(pointer.map(pointer_ray(user.frame(0, x, y), PointerSource::Gaze), p));
+	return std::hypot(p.x_px - x, p.y_px - y);
+}
+
+} // namespace
+
+// A gaze error that moves with the head (0.7 deg per degree of yaw, as the
+// landmarks give on the scenario's face): without the sweep the fit is off
+// as soon as the head turns; with it the compensation takes the error out
+// at any target, and a drift correction after it finds little to correct.
+TEST(Calibrator, HeadSweepCompensatesAnErrorThatMovesWithTheHead)
+{
+	User user;
+	user.noise_deg = 0.3;
+	user.yaw_per_yaw = 0.7;
+	user.yaw_per_pitch = -0.1;
+	user.yaw_per_yaw2 = 0.02;
+	user.pitch_per_yaw = 0.2;
+	user.pitch_per_pitch = 0.2;
+	CalibrationConfig config;
+	config.targets = 9;
+	const CalRun plain = calibrate_with_sweep(user, config, 10.0, 6.0);
+	ASSERT_EQ(plain.status.state, CalibrationState::Done) << plain.status.reason;
+	EXPECT_FALSE(plain.fit.head.valid);
+	config.head_sweep_s = 8.0;
+	const CalRun swept = calibrate_with_sweep(user, config, 10.0, 6.0);
+	ASSERT_EQ(swept.status.state, CalibrationState::Done) << swept.status.reason;
+	ASSERT_TRUE(swept.status.head_compensated) << swept.status.head_note;
+	ASSERT_TRUE(swept.fit.head.valid);
+	EXPECT_GT(swept.status.sweep_yaw_deg, 15.0);
+	EXPECT_GT(swept.status.sweep_pitch_deg, 9.0);
+	EXPECT_GE(swept.status.sweep_samples, 200);
+	EXPECT_LT(swept.status.head_residual_deg, 0.8);
+	// The still head's validation is not made worse by the compensation.
+	EXPECT_LT(swept.status.validation_px, plain.status.validation_px + 10.0);
+
+	user.noise_deg = 0.0;
+	const double still_plain = pointer_error_px(user, plain.fit, 500.0, 300.0);
+	const double still_swept = pointer_error_px(user, swept.fit, 500.0, 300.0);
+	user.head_yaw += 8.0;
+	user.head_pitch -= 4.0;
+	double plain_px = 0.0, swept_px = 0.0;
+	const double points[4][2] = { { 500, 300 }, { 1500, 300 }, { 500, 800 }, { 1500, 800 } };
+	for (const auto &p : points) {
+		plain_px = std::max(plain_px, pointer_error_px(user, plain.fit, p[0], p[1]));
+		swept_px = std::max(swept_px, pointer_error_px(user, swept.fit, p[0], p[1]));
+	}
+	std::printf("head still: %.1f px without the sweep, %.1f with it; turned (8, -4) deg: %.1f "
+		    "px without, %.1f with (worst of 4 points); sweep %.1f x %.1f deg, %d samples, "
+		    "%.2f deg RMS left\n",
+		    still_plain, still_swept, plain_px, swept_px, swept.status.sweep_yaw_deg,
+		    swept.status.sweep_pitch_deg, swept.status.sweep_samples,
+		    swept.status.head_residual_deg);
+	EXPECT_LT(still_swept, 25.0);
+	EXPECT_GT(plain_px, 150.0);
+	EXPECT_LT(swept_px, 30.0);
+
+	// A drift correction keeps the compensation and has little left to do.
+	Calibrator drift;
+	drift.configure(config, user.screen, PointerSource::Gaze);
+	drift.start_drift(0, swept.fit);
+	const std::array<double, 2> centre = drift.target_px();
+	std::int64_t t = 0;
+	for (int f = 0; f < 30 * 10 && drift.running(); ++f, t += kFrameNs)
+		drift.update(t, pointer_ray(user.frame(t, centre[0], centre[1]), PointerSource::Gaze));
+	ASSERT_EQ(drift.status().state, CalibrationState::Done) << drift.status().reason;
+	EXPECT_TRUE(drift.fit().head.valid);
+	EXPECT_LT(drift.status().drift_deg, 0.5);
+	EXPECT_LT(pointer_error_px(user, drift.fit(), 500.0, 300.0), 30.0);
+
+	// The compensation survives the calibration file.
+	PointerFit back;
+	std::string error;
+	ASSERT_TRUE(parse_pointer_fit(format_pointer_fit(swept.fit), back, error)) << error;
+	ASSERT_TRUE(back.head.valid);
+	EXPECT_NEAR(back.head.yaw[0], swept.fit.head.yaw[0], 1e-9);
+	EXPECT_NEAR(back.head.high.pitch, swept.fit.head.high.pitch, 1e-9);
+	// (9 significant digits in the file)
+	EXPECT_NEAR(pointer_error_px(user, back, 500.0, 300.0),
+		    pointer_error_px(user, swept.fit, 500.0, 300.0), 1e-3);
+}
+
+// A sweep the head hardly makes fits nothing: the calibration is done, as
+// without a sweep, and says why there is no compensation.
+TEST(Calibrator, HeadSweepTooSmallFitsNoCompensation)
+{
+	User user;
+	user.noise_deg = 0.3;
+	user.yaw_per_yaw = 0.7;
+	CalibrationConfig config;
+	config.targets = 9;
+	config.head_sweep_s = 6.0;
+	const CalRun run = calibrate_with_sweep(user, config, 2.0, 1.0);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+	EXPECT_FALSE(run.status.head_compensated);
+	EXPECT_FALSE(run.fit.head.valid);
+	EXPECT_NE(std::string(run.status.head_note).find("no head compensation: the sweep turned the "
+							 "head 4.0 deg in yaw"),
+		  std::string::npos)
+		<< run.status.head_note;
+	std::printf("%s\n", run.status.head_note);
+	// A head that followed the targets: the map has taken part of the error.
+	const CalRun followed = calibrate_with_sweep(user, config, 10.0, 6.0, 20.0);
+	ASSERT_EQ(followed.status.state, CalibrationState::Done) << followed.status.reason;
+	EXPECT_FALSE(followed.fit.head.valid);
+	EXPECT_NE(std::string(followed.status.head_note).find("the head moved"), std::string::npos)
+		<< followed.status.head_note;
+	std::printf("%s\n", followed.status.head_note);
+	// The head source has no sweep: its calibration ends on the same frame
+	// with head_sweep_s as without.
+	const auto head_frames = [&](double sweep_s) {
+		CalibrationConfig c = config;
+		c.head_sweep_s = sweep_s;
+		Calibrator head;
+		head.configure(c, user.screen, PointerSource::Head);
+		head.start(0);
+		std::int64_t t = 0;
+		int frames = 0;
+		for (; frames < 30 * 60 && head.running(); ++frames, t += kFrameNs) {
+			head.update(t, pointer_ray(user.frame(t, 960, 540), PointerSource::Head));
+			EXPECT_FALSE(head.status().sweeping);
+		}
+		return frames;
+	};
+	EXPECT_EQ(head_frames(6.0), head_frames(0.0));
 }
 
 // The bilinear model through the whole procedure, on the 5-target layout: an
@@ -421,6 +624,37 @@ TEST(Calibrator, BilinearModelConvergesOnFiveTargets)
 		    "%.1f px, cross terms %.3f / %.3f\n",
 		    run.status.fit_rms_deg, run.status.validation_deg, run.status.validation_px,
 		    run.fit.yaw[3], run.fit.pitch[3]);
+}
+
+// The first frames of a run, before the head pose's identity and focal
+// length are fixed, give no fixation samples: the head pose (and the gaze
+// placed by it) jumps when they are fixed. A drift correction on the first
+// frame (drift_on_start) collects after it.
+TEST(Calibrator, TakesNoSamplesBeforeTheHeadPoseSettles)
+{
+	User user;
+	CalibrationConfig config;
+	config.targets = 9;
+	const CalRun run = run_calibration(user, config);
+	ASSERT_EQ(run.status.state, CalibrationState::Done) << run.status.reason;
+	Calibrator cal;
+	cal.configure(config, user.screen, PointerSource::Gaze);
+	cal.start_drift(0, run.fit);
+	const std::array<double, 2> centre = cal.target_px();
+	std::int64_t t = 0;
+	int frames = 0;
+	// Unsettled for the settle and half of the collect window, and biased
+	// while unsettled (a head pose off by degrees).
+	const int unsettled = int((config.settle_s + 0.5 * config.collect_s) * 30);
+	for (; frames < 30 * 10 && cal.running(); ++frames, t += kFrameNs) {
+		user.unsettled = frames < unsettled;
+		user.bias_yaw_deg = user.unsettled ? 4.0 : 0.0;
+		cal.update(t, pointer_ray(user.frame(t, centre[0], centre[1]), PointerSource::Gaze));
+	}
+	ASSERT_EQ(cal.status().state, CalibrationState::Done) << cal.status().reason;
+	// (the frame on the settle's end is still in it)
+	EXPECT_NEAR(cal.status().rejected_samples, unsettled - int(config.settle_s * 30), 1);
+	EXPECT_LT(cal.status().drift_deg, 0.1);
 }
 
 TEST(Calibrator, RejectsBlinksAndRetriesATarget)
@@ -862,6 +1096,47 @@ TEST(PointerFile, RoundTripAndErrors)
 	EXPECT_FALSE(parse_pointer_fit(mixed, back, error));
 	EXPECT_EQ(error.rfind("line 5: yaw and pitch need the same number of coefficients", 0), 0u)
 		<< error;
+	// The head compensation: its three lines together, gaze source only.
+	PointerFit headed = known_map();
+	headed.targets = 9;
+	headed.head.valid = true;
+	headed.head.reference = { 0.1, -0.2 };
+	headed.head.low = { -0.2, -0.1 };
+	headed.head.high = { 0.2, 0.1 };
+	headed.head.yaw = { 0.7, -0.1, 0.5, 0.0, 0.1 };
+	headed.head.pitch = { 0.2, 0.2, 0.0, 0.3, 0.0 };
+	const std::string headed_text = format_pointer_fit(headed);
+	ASSERT_TRUE(parse_pointer_fit(headed_text, back, error)) << error;
+	EXPECT_TRUE(back.head.valid);
+	EXPECT_NEAR(back.head.reference.pitch, -0.2, 1e-9);
+	EXPECT_NEAR(back.head.low.yaw, -0.2, 1e-9);
+	EXPECT_NEAR(back.head.pitch[3], 0.3, 1e-9);
+	std::string no_pitch = headed_text;
+	no_pitch.erase(no_pitch.find("head_pitch"), no_pitch.find("end") - no_pitch.find("head_pitch"));
+	EXPECT_FALSE(parse_pointer_fit(no_pitch, back, error));
+	EXPECT_NE(error.find("needs all of head_reference, head_yaw and head_pitch"), std::string::npos)
+		<< error;
+	std::string few = "head_yaw 1 2\n";
+	std::string bad_yaw = headed_text.substr(0, headed_text.find("head_yaw")) + few +
+			      headed_text.substr(headed_text.find("head_pitch"));
+	EXPECT_FALSE(parse_pointer_fit(bad_yaw, back, error));
+	EXPECT_NE(error.find("head_yaw needs 5 numbers"), std::string::npos) << error;
+	std::string head_source = headed_text;
+	head_source.replace(head_source.find("source gaze"), 11, "source head");
+	EXPECT_FALSE(parse_pointer_fit(head_source, back, error));
+	EXPECT_NE(error.find("for the gaze source only"), std::string::npos) << error;
+	// The centre target's residual, for drift corrections.
+	PointerFit centred = known_map();
+	centred.targets = 9;
+	centred.has_centre_residual = true;
+	centred.centre_residual = { 0.001, -0.05 };
+	ASSERT_TRUE(parse_pointer_fit(format_pointer_fit(centred), back, error)) << error;
+	EXPECT_TRUE(back.has_centre_residual);
+	EXPECT_NEAR(back.centre_residual.pitch, -0.05, 1e-9);
+	std::string bad_centre = format_pointer_fit(centred);
+	bad_centre.replace(bad_centre.find("centre_residual"), 15, "centre_residual 3");
+	EXPECT_FALSE(parse_pointer_fit(bad_centre, back, error));
+	EXPECT_NE(error.find("centre_residual needs two numbers"), std::string::npos) << error;
 	EXPECT_FALSE(parse_pointer_fit("gazed-pointer-calibration 2\n", back, error));
 	EXPECT_NE(error.find("unsupported version '2'"), std::string::npos) << error;
 	EXPECT_FALSE(parse_pointer_fit("hello\n", back, error));
@@ -939,6 +1214,13 @@ TEST(PointerConfig, KeysAreParsedAndBadValuesNamed)
 	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\ndrift_on_start = 1\n", "p.toml",
 						 config, error));
 	EXPECT_NE(error.find("pointer.drift_on_start"), std::string::npos) << error;
+	ASSERT_TRUE(gazed::daemon::parse_config("[pointer]\nhead_sweep_ms = 12000\n", "p.toml",
+						config, error))
+		<< error;
+	EXPECT_DOUBLE_EQ(config.pointer.calibration.head_sweep_s, 12.0);
+	EXPECT_FALSE(gazed::daemon::parse_config("[pointer]\nhead_sweep_ms = 40000\n", "p.toml",
+						 config, error));
+	EXPECT_NE(error.find("p.toml:2: key 'pointer.head_sweep_ms'"), std::string::npos) << error;
 }
 
 TEST(PointerOutput, StartsOnRequestFieldEdgeAndButton)
@@ -1018,6 +1300,14 @@ TEST(PointerOutput, DriftCorrectionRecentresAndSavesTheCalibration)
 	gazed::daemon::PointerOutput output;
 	ASSERT_TRUE(output.configure(settings, user.screen, error)) << error;
 	std::int64_t t = 0;
+	// drift_on_start waits while the gaze has not settled, then starts.
+	user.gaze_unsettled = true;
+	for (int f = 0; f < 20; ++f, t += kFrameNs) {
+		FrameResult r = user.frame(t, 960, 540);
+		output.update(r, 0);
+	}
+	EXPECT_EQ(output.calibration_status().state, CalibrationState::Idle);
+	user.gaze_unsettled = false;
 	CalibrationStatus s = drift(output, t);
 	ASSERT_EQ(s.state, CalibrationState::Done) << s.reason;
 	EXPECT_TRUE(s.drift);
