@@ -886,19 +886,25 @@ bool Calibrator::fit_head_compensation(const PointerFit &fit, const Angles &refe
 	// the centre and stays with the map. A second pass leaves out samples
 	// over three times the first's RMS (a tracking glitch) and 1 deg.
 	using Vec6 = Eigen::Matrix<double, 6, 1>;
+	// Sample i's error and its row of the least squares.
+	const auto sample = [&](int i, Eigen::RowVector2d &e, Vec6 &row) {
+		const SweepSample &s = sweep_[i];
+		const Angles c = apply_fit(fit, s.measured);
+		e = { c.yaw - s.target.yaw, c.pitch - s.target.pitch };
+		const std::array<double, 5> t =
+			head_terms(s.head.yaw - reference.yaw, s.head.pitch - reference.pitch);
+		row << 1.0, t[0], t[1], t[2], t[3], t[4];
+	};
 	Eigen::Matrix<double, 6, 2> x = Eigen::Matrix<double, 6, 2>::Zero();
 	double limit = 1e9, rms = 0.0;
 	for (int pass = 0; pass < 2; ++pass) {
 		Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
 		Eigen::Matrix<double, 6, 2> atb = Eigen::Matrix<double, 6, 2>::Zero();
 		int used = 0;
+		Eigen::RowVector2d e;
+		Vec6 row;
 		for (int i = 0; i < n; ++i) {
-			const SweepSample &s = sweep_[i];
-			const Angles c = apply_fit(fit, s.measured);
-			const Eigen::RowVector2d e(c.yaw - s.target.yaw, c.pitch - s.target.pitch);
-			const std::array<double, 5> t = head_terms(s.head.yaw - reference.yaw,
-								   s.head.pitch - reference.pitch);
-			const Vec6 row(1.0, t[0], t[1], t[2], t[3], t[4]);
+			sample(i, e, row);
 			if (pass > 0 && (e - row.transpose() * x).norm() > limit)
 				continue;
 			ata += row * row.transpose();
@@ -914,12 +920,7 @@ bool Calibrator::fit_head_compensation(const PointerFit &fit, const Angles &refe
 		double sum = 0.0;
 		int kept = 0;
 		for (int i = 0; i < n; ++i) {
-			const SweepSample &s = sweep_[i];
-			const Angles c = apply_fit(fit, s.measured);
-			const Eigen::RowVector2d e(c.yaw - s.target.yaw, c.pitch - s.target.pitch);
-			const std::array<double, 5> t = head_terms(s.head.yaw - reference.yaw,
-								   s.head.pitch - reference.pitch);
-			const Vec6 row(1.0, t[0], t[1], t[2], t[3], t[4]);
+			sample(i, e, row);
 			const double r = (e - row.transpose() * x).norm();
 			if (r <= limit) {
 				sum += r * r;

@@ -126,6 +126,17 @@ struct User {
 
 constexpr std::int64_t kFrameNs = 33333333;
 
+// How far from (x, y) the pointer with fit lands for the user looking there.
+double pointer_error_px(User &user, const PointerFit &fit, double x, double y)
+{
+	Pointer pointer;
+	pointer.configure(PointerConfig(), user.screen);
+	pointer.set_fit(fit);
+	ScreenPoint p;
+	EXPECT_TRUE(pointer.map(pointer_ray(user.frame(0, x, y), PointerSource::Gaze), p));
+	return std::hypot(p.x_px - x, p.y_px - y);
+}
+
 } // namespace
 
 TEST(PointerFit, RecoversKnownAffineMapFromNoisySamples)
@@ -365,12 +376,7 @@ TEST(Calibrator, DriftCorrectionRecentresAShiftedCalibration)
 	user.bias_pitch_deg = -2.0;
 	user.noise_deg = 0.0;
 	const auto error_px = [&](const PointerFit &fit, double x, double y) {
-		Pointer pointer;
-		pointer.configure(PointerConfig(), user.screen);
-		pointer.set_fit(fit);
-		ScreenPoint p;
-		EXPECT_TRUE(pointer.map(pointer_ray(user.frame(0, x, y), PointerSource::Gaze), p));
-		return std::hypot(p.x_px - x, p.y_px - y);
+		return pointer_error_px(user, fit, x, y);
 	};
 	const double before = error_px(run.fit, 300.0, 200.0);
 	EXPECT_GT(before, 100.0);
@@ -465,16 +471,6 @@ CalRun calibrate_with_sweep(User &user, const CalibrationConfig &config, double 
 	run.status = cal.status();
 	run.fit = cal.fit();
 	return run;
-}
-
-double pointer_error_px(User &user, const PointerFit &fit, double x, double y)
-{
-	Pointer pointer;
-	pointer.configure(PointerConfig(), user.screen);
-	pointer.set_fit(fit);
-	ScreenPoint p;
-	EXPECT_TRUE(pointer.map(pointer_ray(user.frame(0, x, y), PointerSource::Gaze), p));
-	return std::hypot(p.x_px - x, p.y_px - y);
 }
 
 } // namespace
