@@ -163,7 +163,7 @@ inline constexpr int kHeadSweepMinSamples = 60;
 // that moved more than this (deg, a target's mean head pose from the
 // targets' mean) between them has its map absorb part of the same error,
 // and the two fitted together came out worse than the map alone (with the
-// head following the targets on the scenario: validation 109 px, 31
+// head following the targets on the scenario: validation 109 px, 30
 // without the sweep).
 inline constexpr double kHeadSweepMaxTargetSpreadDeg = 3.0;
 // 30 s at 30 fps; a longer sweep's later samples are not used.
