@@ -33,8 +33,10 @@ read -r -a SOURCES <<< "${GAZED_POINTER_SOURCE:-head}"
 HEAD=${GAZED_POINTER_HEAD:-follow}
 for SOURCE in "${SOURCES[@]}"; do
 	case "$SOURCE" in
-	head | gaze | gaze-drift) [ "$HEAD" != moved-sweep ] ||
+	head | gaze) [ "$HEAD" != moved-sweep ] ||
 		{ echo "eval-pointer-seeds: GAZED_POINTER_HEAD=moved-sweep needs gaze-sweep or gaze-sweep-drift, not '$SOURCE'" >&2; exit 2; } ;;
+	gaze-drift) [ "$HEAD" = moved ] ||
+		{ echo "eval-pointer-seeds: GAZED_POINTER_SOURCE=gaze-drift needs GAZED_POINTER_HEAD=moved" >&2; exit 2; } ;;
 	gaze-sweep | gaze-sweep-drift) [ "$HEAD" = moved-sweep ] ||
 		{ echo "eval-pointer-seeds: GAZED_POINTER_SOURCE=$SOURCE needs GAZED_POINTER_HEAD=moved-sweep" >&2; exit 2; } ;;
 	*) echo "eval-pointer-seeds: GAZED_POINTER_SOURCE must be head, gaze, gaze-drift, gaze-sweep or gaze-sweep-drift, not '$SOURCE'" >&2; exit 2 ;;
@@ -50,10 +52,6 @@ moved | moved-sweep) read -r -a TURN <<< "${GAZED_POINTER_TURN:-10 -6}"
 	[[ " ${SOURCES[*]} " != *" head "* ]] || { echo "eval-pointer-seeds: GAZED_POINTER_HEAD=$HEAD needs a gaze source" >&2; exit 2; } ;;
 *) echo "eval-pointer-seeds: GAZED_POINTER_HEAD must be follow, still, moved or moved-sweep, not '$HEAD'" >&2; exit 2 ;;
 esac
-for SOURCE in "${SOURCES[@]}"; do
-	[ "$SOURCE" != gaze-drift ] || [ "$HEAD" = moved ] ||
-		{ echo "eval-pointer-seeds: GAZED_POINTER_SOURCE=gaze-drift needs GAZED_POINTER_HEAD=moved" >&2; exit 2; }
-done
 [ ${#SEEDS[@]} -gt 0 ] || SEEDS=(1 2 3 5 6 7 8 9 10 11 12 13 14)
 cmake --build "$BUILD_DIR" --target gazed gazed-make-sequence pointer_scenario > /dev/null
 mkdir -p "$OUT"

@@ -582,14 +582,20 @@ TEST_F(ControlDaemon, CalibrateStartsThePointerCalibration)
 	};
 	EXPECT_EQ(state_becomes("running"), "running");
 
+	// A profile NAME whose pointer of source loads the calibration text.
+	const auto calibrated_profile = [&](const std::string &name, const std::string &source,
+					    const std::string &text) {
+		write_text(dir_ + "/" + name + ".cal", text);
+		write_text(dir_ + "/profiles/" + name + ".toml",
+			   "[pointer]\nenabled = true\nsource = \"" + source +
+				   "\"\ncalibration_file = \"" + dir_ + "/" + name + ".cal\"\n");
+		return ctl("profile " + name);
+	};
 	// With a calibration loaded, calibrate drift starts a correction of it.
-	write_text(dir_ + "/fitted.cal",
-		   "gazed-pointer-calibration 1\nsource head\nyaw 0.0123 1.05 0.01\n"
-		   "pitch -0.02 0.003 0.97\ntargets 5\nfit_rms_deg 0.4100\n"
-		   "validation_deg 0.6200\nvalidation_px 23.10\nend\n");
-	write_text(dir_ + "/profiles/fitted.toml", "[pointer]\nenabled = true\nsource = \"head\"\n"
-						   "calibration_file = \"" + dir_ + "/fitted.cal\"\n");
-	r = ctl("profile fitted");
+	r = calibrated_profile("fitted", "head",
+			       "gazed-pointer-calibration 1\nsource head\nyaw 0.0123 1.05 0.01\n"
+			       "pitch -0.02 0.003 0.97\ntargets 5\nfit_rms_deg 0.4100\n"
+			       "validation_deg 0.6200\nvalidation_px 23.10\nend\n");
 	ASSERT_EQ(r.exit_code, 0) << r.err;
 	EXPECT_EQ(state_becomes("calibrated"), "calibrated");
 	EXPECT_FALSE(status()["calibration"]["head_compensated"].get<bool>());
@@ -599,16 +605,13 @@ TEST_F(ControlDaemon, CalibrateStartsThePointerCalibration)
 	EXPECT_EQ(state_becomes("running"), "running");
 
 	// A gaze calibration with a head sweep's compensation says so.
-	write_text(dir_ + "/compensated.cal",
-		   "gazed-pointer-calibration 1\nsource gaze\nyaw 0.04 1.14 -0.03\n"
-		   "pitch 0.16 -0.16 1.03\ntargets 9\nfit_rms_deg 1.81\n"
-		   "validation_deg 1.16\nvalidation_px 45.65\n"
-		   "head_reference -0.24 0.14 -0.2 0.2 -0.12 0.1\n"
-		   "head_yaw 0.65 -0.02 -0.9 -1.28 -0.59\nhead_pitch 0.16 0.15 1.1 1.77 0.83\nend\n");
-	write_text(dir_ + "/profiles/compensated.toml",
-		   "[pointer]\nenabled = true\nsource = \"gaze\"\ncalibration_file = \"" + dir_ +
-			   "/compensated.cal\"\n");
-	r = ctl("profile compensated");
+	r = calibrated_profile("compensated", "gaze",
+			       "gazed-pointer-calibration 1\nsource gaze\nyaw 0.04 1.14 -0.03\n"
+			       "pitch 0.16 -0.16 1.03\ntargets 9\nfit_rms_deg 1.81\n"
+			       "validation_deg 1.16\nvalidation_px 45.65\n"
+			       "head_reference -0.24 0.14 -0.2 0.2 -0.12 0.1\n"
+			       "head_yaw 0.65 -0.02 -0.9 -1.28 -0.59\n"
+			       "head_pitch 0.16 0.15 1.1 1.77 0.83\nend\n");
 	ASSERT_EQ(r.exit_code, 0) << r.err;
 	EXPECT_EQ(state_becomes("calibrated"), "calibrated");
 	EXPECT_TRUE(status()["calibration"]["head_compensated"].get<bool>());
