@@ -53,6 +53,10 @@ bool EyeStage::configure_core(const EyeStageConfig &config, const BinocularPrior
 		error = "eye stage: closed_threshold must be between 0 and 1";
 		return false;
 	}
+	if (!(std::fabs(config.eyeball_depth_mm) <= kMaxEyeballDepthMm)) {
+		error = "eye stage: eyeball_depth_mm must be within +-8 mm";
+		return false;
+	}
 	if (!(config.corner_anchor >= 0.0 && config.corner_anchor <= 1.0)) {
 		error = "eye stage: corner_anchor must be between 0 and 1";
 		return false;
@@ -200,8 +204,9 @@ void EyeStage::process_observations(const std::array<const EyeObservation *, 2> 
 
 	for (int eye = 0; eye < 2; ++eye) {
 		EyeResult &r = out.eyes[eye];
-		eyeballs[eye] = eyeball_in_camera(out.head, eyeball_centre_head(neutral, kSides[eye]),
-						  iris_radius);
+		Point3d centre_head = eyeball_centre_head(neutral, kSides[eye]);
+		centre_head.z += config_.eyeball_depth_mm;
+		eyeballs[eye] = eyeball_in_camera(out.head, centre_head, iris_radius);
 		Point2f offset;
 		if (config_.corner_anchor > 0.0 && corner_offset(out, neutral, eye, camera, offset)) {
 			// This frame's offset alone: a low-pass over 3 to 5 frames

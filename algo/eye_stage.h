@@ -57,6 +57,8 @@
 
 namespace gazed::algo {
 
+inline constexpr double kMaxEyeballDepthMm = 8.0;
+
 struct EyeStageConfig {
 	EyeObserverConfig observer;     // features: the iris model's
 	GazeTrackerConfig gaze;
@@ -85,6 +87,11 @@ struct EyeStageConfig {
 	// them. 0 here (the paper's eyeball, from the head pose alone; callers
 	// without landmarks need it); the daemon's [eyes] default is 1.
 	double corner_anchor = 0.0;
+	// Moves both eyeball centres along the head's depth axis, mm (> 0 into
+	// the head) from the model's 12.5 mm behind the eyelids (docs/POINTER.md,
+	// "Eyeball depth"). The per-eye gaze does not see where the centre is; a
+	// head turn shows it: with the centre off, the gaze turns with the head.
+	double eyeball_depth_mm = 0.0;
 };
 
 class EyeStage {

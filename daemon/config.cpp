@@ -318,6 +318,7 @@ const std::vector<Key> &keys()
 		{ "eyes", "failure_handling", boolean([](Config &c, bool v) { c.eyes.failure_handling = v; }) },
 		{ "eyes", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.eyes.calibration_frames = int(v); }) },
 		{ "eyes", "eyeball_corner_anchor", number(0.0, 1.0, [](Config &c, double v) { c.eyes.eyeball_corner_anchor = v; }) },
+		{ "eyes", "eyeball_depth_mm", number(-algo::kMaxEyeballDepthMm, algo::kMaxEyeballDepthMm, [](Config &c, double v) { c.eyes.eyeball_depth_mm = v; }) },
 		{ "eyes", "gaze_edge_weight", number(0.0, 20.0, [](Config &c, double v) { c.eyes.gaze_edge_weight = v; }) },
 		{ "eyes", "gaze_centre", string([](Config &c, const std::string &v, std::string &why) {
 			  if (v == "mean_shift")

@@ -63,6 +63,7 @@ algo::EyeStageConfig eye_stage_config(const EyesConfig &config, const EyeModels 
 	out.failure_handling = config.failure_handling;
 	out.calibration.frames = config.calibration_frames;
 	out.corner_anchor = config.eyeball_corner_anchor;
+	out.eyeball_depth_mm = config.eyeball_depth_mm;
 	out.gaze.w_edge = config.gaze_edge_weight;
 	out.gaze.centre = config.gaze_centre;
 	out.disparity_frames = config.two_eye_disparity_frames;

@@ -35,6 +35,7 @@ struct EyesConfig {
 	bool failure_handling = true;
 	int calibration_frames = 20;
 	double eyeball_corner_anchor = 1.0;     // algo::EyeStageConfig::corner_anchor
+	double eyeball_depth_mm = 0.0;          // algo::EyeStageConfig::eyeball_depth_mm
 	double gaze_edge_weight = 1.0;          // algo::GazeTrackerConfig::w_edge
 	algo::GazeCentre gaze_centre = algo::GazeCentre::MeanShift;  // GazeTrackerConfig::centre
 	int two_eye_disparity_frames = 0;       // algo::EyeStageConfig::disparity_frames

@@ -30,12 +30,12 @@ bool same(const EyesConfig &a, const EyesConfig &b)
 	return std::tie(a.enabled, a.iris_model, a.eye_close_model, a.binocular_model,
 			a.closed_threshold, a.ear_fusion, a.ear_closed_ratio, a.ear_baseline_frames,
 			a.iris_fusion, a.iris_closed_ratio, a.iris_open_ratio,
-			a.failure_handling, a.calibration_frames, a.eyeball_corner_anchor,
+			a.failure_handling, a.calibration_frames, a.eyeball_corner_anchor, a.eyeball_depth_mm,
 			a.gaze_edge_weight, a.gaze_centre, a.two_eye_disparity_frames) ==
 	       std::tie(b.enabled, b.iris_model, b.eye_close_model, b.binocular_model,
 			b.closed_threshold, b.ear_fusion, b.ear_closed_ratio, b.ear_baseline_frames,
 			b.iris_fusion, b.iris_closed_ratio, b.iris_open_ratio,
-			b.failure_handling, b.calibration_frames, b.eyeball_corner_anchor,
+			b.failure_handling, b.calibration_frames, b.eyeball_corner_anchor, b.eyeball_depth_mm,
 			b.gaze_edge_weight, b.gaze_centre, b.two_eye_disparity_frames);
 }
 

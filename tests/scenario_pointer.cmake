@@ -115,6 +115,19 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       ENVIRONMENT "${still_head_env}")
   endforeach()
   gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 122.8 / 161.9 px, limits 60 / 100 px, after a head turn of 5 / -3 deg")
+  # _depth_moved_fixations: the same with the eyeballs 4 mm shallower
+  # ([eyes] eyeball_depth_mm = -4; docs/POINTER.md, "Eyeball depth"): the
+  # test fixations after the turn within their limits (its lag, 0.28 s,
+  # is not checked here; 6 of 13 seeds meet every limit).
+  add_test(NAME pointer_scenario_gaze_depth_moved_fixations
+    COMMAND pointer_scenario run ${PROJECT_BINARY_DIR}/pointer_scenario_moved gaze fixations)
+  set_tests_properties(pointer_scenario_gaze_depth_moved_fixations PROPERTIES LABELS scenario
+    FIXTURES_REQUIRED pointer_moved_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
+    ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes}\neyeball_depth_mm = -4;GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150"
+    # It and _moved_fixations write the same DIR/gaze.
+    RESOURCE_LOCK pointer_moved_gaze_runs)
+  set_tests_properties(pointer_scenario_gaze_moved_fixations PROPERTIES
+    RESOURCE_LOCK pointer_moved_gaze_runs)
   gazed_known_failing(pointer_scenario_gaze_drift_pointing "test fixations 105.7 / 134.9 px after the drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg (1 of 13 seeds within every limit)")
   # The same, with a head sweep at the centre after the validation targets
   # (head_sweep_ms; docs/POINTER.md, "Head compensation"):

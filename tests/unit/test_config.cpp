@@ -201,6 +201,8 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_FLOAT_EQ(from_file.eyes.iris_closed_ratio, built_in.eyes.iris_closed_ratio);
 	EXPECT_FLOAT_EQ(from_file.eyes.iris_open_ratio, built_in.eyes.iris_open_ratio);
 	EXPECT_DOUBLE_EQ(from_file.eyes.eyeball_corner_anchor, built_in.eyes.eyeball_corner_anchor);
+	EXPECT_DOUBLE_EQ(from_file.eyes.eyeball_depth_mm, built_in.eyes.eyeball_depth_mm);
+	EXPECT_DOUBLE_EQ(built_in.eyes.eyeball_depth_mm, gazed::algo::EyeStageConfig{}.eyeball_depth_mm);
 	EXPECT_DOUBLE_EQ(from_file.eyes.gaze_edge_weight, built_in.eyes.gaze_edge_weight);
 	EXPECT_DOUBLE_EQ(built_in.eyes.gaze_edge_weight, gazed::algo::GazeTrackerConfig{}.w_edge);
 	EXPECT_EQ(from_file.eyes.gaze_centre, built_in.eyes.gaze_centre);
@@ -220,6 +222,7 @@ TEST(Config, EyeAspectKeys)
 	ASSERT_TRUE(parse("[eyes]\near_fusion = false\near_closed_ratio = 0.6\n"
 			  "ear_baseline_frames = 120\niris_fusion = false\niris_closed_ratio = 0.55\n"
 			  "iris_open_ratio = 0.8\neyeball_corner_anchor = 0.25\ngaze_edge_weight = 6\n"
+			  "eyeball_depth_mm = -4\n"
 			  "gaze_centre = \"limbus_height\"\ntwo_eye_disparity_frames = 50\n",
 			  config, error))
 		<< error;
@@ -235,6 +238,7 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_FLOAT_EQ(stage.aspect.iris_closed_ratio, 0.55f);
 	EXPECT_FLOAT_EQ(stage.aspect.iris_open_ratio, 0.8f);
 	EXPECT_DOUBLE_EQ(stage.corner_anchor, 0.25);
+	EXPECT_DOUBLE_EQ(stage.eyeball_depth_mm, -4.0);
 	EXPECT_DOUBLE_EQ(stage.gaze.w_edge, 6.0);
 	EXPECT_EQ(stage.gaze.centre, gazed::algo::GazeCentre::LimbusHeight);
 	EXPECT_EQ(stage.disparity_frames, 50);
@@ -249,6 +253,8 @@ TEST(Config, EyeAspectKeys)
 	EXPECT_NE(error.find("eyes.iris_open_ratio"), std::string::npos) << error;
 	EXPECT_FALSE(parse("[eyes]\neyeball_corner_anchor = 1.5\n", config, error));
 	EXPECT_NE(error.find("eyes.eyeball_corner_anchor"), std::string::npos) << error;
+	EXPECT_FALSE(parse("[eyes]\neyeball_depth_mm = 9\n", config, error));
+	EXPECT_NE(error.find("eyes.eyeball_depth_mm"), std::string::npos) << error;
 	EXPECT_FALSE(parse("[eyes]\ngaze_edge_weight = -1\n", config, error));
 	EXPECT_NE(error.find("eyes.gaze_edge_weight"), std::string::npos) << error;
 	EXPECT_FALSE(parse("[eyes]\ngaze_centre = \"limbus\"\n", config, error));

@@ -25,10 +25,12 @@ constexpr int kCorners[4] = { 36, 39, 42, 45 };
 // given head pose in the result and the eye corners observed at `corners`
 // (image px, in kCorners order).
 FrameResult run_stage(double anchor, const test::GazeScene &scene, const HeadPose &head,
-		      const Point3d &target, const std::array<Point2f, 4> &corners)
+		      const Point3d &target, const std::array<Point2f, 4> &corners,
+		      double eyeball_depth_mm = 0.0)
 {
 	EyeStageConfig config;
 	config.corner_anchor = anchor;
+	config.eyeball_depth_mm = eyeball_depth_mm;
 	config.failure_handling = false;
 	auto stage = std::make_unique<EyeStage>();
 	std::string error;
@@ -104,6 +106,34 @@ TEST(CornerAnchor, ACornerOffsetMovesTheEyeballsByItAtTheirDepth)
 	EXPECT_NEAR(full.gaze.origin_mm[1] - off.gaze.origin_mm[1], -2.0 * mm_per_px, 1e-6);
 	EXPECT_NEAR(full.gaze.origin_mm[2], off.gaze.origin_mm[2], 1e-9);
 	EXPECT_NEAR(half.gaze.origin_mm[0] - off.gaze.origin_mm[0], 1.5 * mm_per_px, 1e-6);
+}
+
+// [eyes] eyeball_depth_mm moves both eyeball centres along the head's own
+// depth axis, so with the head turned the origin moves sideways too; the
+// gaze of the same pupils turns.
+TEST(EyeballDepth, MovesTheCentresAlongTheHeadsDepthAxis)
+{
+	const test::GazeScene scene(0.3);
+	const Point3d target{ 80.0, 120.0, 0.0 };
+	const auto corners = model_corners(scene, scene.head);
+	const FrameResult model = run_stage(1.0, scene, scene.head, target, corners);
+	const FrameResult shallower = run_stage(1.0, scene, scene.head, target, corners, -4.0);
+	ASSERT_TRUE(model.gaze.valid && shallower.gaze.valid);
+	const std::array<double, 9> &r = scene.head.rotation;
+	const double axis[3] = { r[2], r[5], r[8] };
+	for (int a = 0; a < 3; ++a)
+		EXPECT_NEAR(shallower.gaze.origin_mm[a] - model.gaze.origin_mm[a], -4.0 * axis[a], 1e-9);
+	EXPECT_GT(test::angle_deg(Point3d{ model.gaze.dir[0], model.gaze.dir[1], model.gaze.dir[2] },
+				  Point3d{ shallower.gaze.dir[0], shallower.gaze.dir[1],
+					   shallower.gaze.dir[2] }),
+		  1.0);
+
+	EyeStageConfig config;
+	config.eyeball_depth_mm = 9.0;
+	EyeStage stage;
+	std::string error;
+	EXPECT_FALSE(stage.configure_core(config, nullptr, error));
+	EXPECT_NE(error.find("eyeball_depth_mm"), std::string::npos) << error;
 }
 
 namespace {
