@@ -89,8 +89,9 @@ struct EyeStageConfig {
 	double corner_anchor = 0.0;
 	// Moves both eyeball centres along the head's depth axis, mm (> 0 into
 	// the head) from the model's 12.5 mm behind the eyelids (docs/POINTER.md,
-	// "Eyeball depth"). The per-eye gaze does not see where the centre is; a
-	// head turn shows it: with the centre off, the gaze turns with the head.
+	// "Eyeball depth"). A still head facing the camera hardly shows where
+	// along that axis a centre is; a turned one does: with the centre off,
+	// the gaze turns with the head.
 	double eyeball_depth_mm = 0.0;
 };
 

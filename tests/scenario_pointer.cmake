@@ -124,7 +124,7 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   set_tests_properties(pointer_scenario_gaze_depth_moved_fixations PROPERTIES LABELS scenario
     FIXTURES_REQUIRED pointer_moved_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
     ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes}\neyeball_depth_mm = -4;GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150"
-    # It and _moved_fixations write the same DIR/gaze.
+    # It and _moved_fixations write the same DIR/gaze-fixations.
     RESOURCE_LOCK pointer_moved_gaze_runs)
   set_tests_properties(pointer_scenario_gaze_moved_fixations PROPERTIES
     RESOURCE_LOCK pointer_moved_gaze_runs)
