@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -52,6 +53,14 @@ FrameResult run_stage(double anchor, const test::GazeScene &scene, const HeadPos
 	stage->process_observations({ &(*obs)[0], &(*obs)[1] }, { 1.0f, 1.0f }, face_mean_shape(),
 				    scene.camera, r);
 	return r;
+}
+
+// configure_core()'s error for config, "" when it takes it.
+std::string configure_error(const EyeStageConfig &config)
+{
+	EyeStage stage;
+	std::string error;
+	return stage.configure_core(config, nullptr, error) ? std::string() : error;
 }
 
 // The corners of the mean face under head, projected.
@@ -130,9 +139,7 @@ TEST(EyeballDepth, MovesTheCentresAlongTheHeadsDepthAxis)
 
 	EyeStageConfig config;
 	config.eyeball_depth_mm = 9.0;
-	EyeStage stage;
-	std::string error;
-	EXPECT_FALSE(stage.configure_core(config, nullptr, error));
+	const std::string error = configure_error(config);
 	EXPECT_NE(error.find("eyeball_depth_mm"), std::string::npos) << error;
 }
 
@@ -210,8 +217,6 @@ TEST(CornerAnchor, AShareOutsideZeroToOneIsRefused)
 {
 	EyeStageConfig config;
 	config.corner_anchor = 1.5;
-	EyeStage stage;
-	std::string error;
-	EXPECT_FALSE(stage.configure_core(config, nullptr, error));
+	const std::string error = configure_error(config);
 	EXPECT_NE(error.find("corner_anchor"), std::string::npos) << error;
 }
