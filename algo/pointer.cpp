@@ -951,7 +951,7 @@ bool Calibrator::fit_head_compensation(const PointerFit &fit, const Angles &refe
 void FixationStabiliser::configure(double radius_px, int frames)
 {
 	radius_px_ = std::max(0.0, radius_px);
-	frames_ = std::max(1, frames);
+	frames_ = std::clamp(frames, 1, kMaxFrames);
 	reset();
 }
 
@@ -960,16 +960,12 @@ std::array<double, 2> FixationStabiliser::update(double x, double y, double smoo
 {
 	if (!(radius_px_ > 0.0))
 		return { smooth_x, smooth_y };
-	if (n_ == 0) {
-		n_ = 1;
-		sum_x_ = x;
-		sum_y_ = y;
-		outside_ = 0;
-		candidate_n_ = 0;
-		return { x, y };
-	}
-	const double mean_x = sum_x_ / n_, mean_y = sum_y_ / n_;
-	if (std::hypot(x - mean_x, y - mean_y) <= radius_px_) {
+	// No fixation yet (a start, or the end of a calibration, often mid-
+	// saccade): the candidate makes the first one and the filter shows
+	// the way there.
+	const bool fixed = n_ > 0;
+	const double mean_x = fixed ? sum_x_ / n_ : x, mean_y = fixed ? sum_y_ / n_ : y;
+	if (fixed && std::hypot(x - mean_x, y - mean_y) <= radius_px_) {
 		if (n_ == kMaxSamples) {
 			sum_x_ -= mean_x;
 			sum_y_ -= mean_y;
@@ -980,6 +976,29 @@ std::array<double, 2> FixationStabiliser::update(double x, double y, double smoo
 		++n_;
 		candidate_n_ = 0;
 		outside_ = 0;
+		if (fixations_ == 1 && n_ <= kYoungFrames && frames_ >= 2) {
+			if (recent_n_ == frames_) {
+				recent_x_ -= recent_[recent_next_][0];
+				recent_y_ -= recent_[recent_next_][1];
+				--recent_n_;
+			}
+			recent_[recent_next_] = { x, y };
+			recent_next_ = (recent_next_ + 1) % frames_;
+			recent_x_ += x;
+			recent_y_ += y;
+			++recent_n_;
+			const int earlier = n_ - recent_n_;
+			if (recent_n_ == frames_ && earlier >= frames_ &&
+			    std::hypot(recent_x_ / recent_n_ - (sum_x_ - recent_x_) / earlier,
+				       recent_y_ / recent_n_ - (sum_y_ - recent_y_) / earlier) >
+				    kMoveRadiusShare * radius_px_) {
+				n_ = recent_n_;
+				sum_x_ = recent_x_;
+				sum_y_ = recent_y_;
+				recent_n_ = 0;
+				recent_x_ = recent_y_ = 0.0;
+			}
+		}
 		return { sum_x_ / n_, sum_y_ / n_ };
 	}
 	++outside_;
@@ -992,17 +1011,25 @@ std::array<double, 2> FixationStabiliser::update(double x, double y, double smoo
 		candidate_x_ = x;
 		candidate_y_ = y;
 		candidate_n_ = 1;
+		first_x_ = x;
+		first_y_ = y;
 	}
 	if (candidate_n_ >= frames_) {
-		n_ = candidate_n_;
-		sum_x_ = candidate_x_;
-		sum_y_ = candidate_y_;
+		// The first point outside is usually caught mid-saccade, short of
+		// the target; the new fixation's mean starts without it.
+		const bool drop_first = candidate_n_ >= 3;
+		n_ = candidate_n_ - drop_first;
+		sum_x_ = candidate_x_ - (drop_first ? first_x_ : 0.0);
+		sum_y_ = candidate_y_ - (drop_first ? first_y_ : 0.0);
+		++fixations_;
+		recent_n_ = 0;
+		recent_x_ = recent_y_ = 0.0;
 		candidate_n_ = 0;
 		outside_ = 0;
 		return { sum_x_ / n_, sum_y_ / n_ };
 	}
 	// Moving: follow the filter; a shorter excursion is noise and holds.
-	if (outside_ >= frames_)
+	if (!fixed || outside_ >= frames_)
 		return { smooth_x, smooth_y };
 	return { mean_x, mean_y };
 }

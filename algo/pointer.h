@@ -278,20 +278,40 @@ private:
 // a low-pass cannot take out without lag averages out over the fixation.
 // Points outside start a candidate fixation (restarted whenever a point is
 // not within radius_px of the candidate's mean); frames consistent ones make
-// it the fixation. Meanwhile a short excursion (an outlier) holds the mean,
-// and after frames outside the output is the One Euro point, so a head
-// sweep is followed. Fixed size: no allocation.
+// it the fixation, less the first (a saccade caught in flight). Meanwhile a
+// short excursion (an outlier) holds the mean, and after frames outside, or
+// with no fixation yet (after reset()), the output is the One Euro point, so
+// a head sweep is followed. The first fixation after reset() may have formed
+// before the user moved (a head still turning from the last calibration
+// target, by less than the radius): while it is young, its last frames
+// points sitting off the earlier ones restart it there. Fixed size: no
+// allocation.
 class FixationStabiliser {
 public:
 	// radius_px 0: off, update() passes the One Euro point.
 	void configure(double radius_px, int frames);
-	void reset() { n_ = 0; candidate_n_ = 0; outside_ = 0; }
+	void reset()
+	{
+		n_ = 0;
+		candidate_n_ = 0;
+		outside_ = 0;
+		fixations_ = 0;
+		recent_n_ = 0;
+	}
 	// x, y: the unsmoothed point; smooth_x, smooth_y: the One Euro's.
 	std::array<double, 2> update(double x, double y, double smooth_x, double smooth_y);
 
 	// The mean forgets samples beyond this many (3 s at 30 fps), so a slow
 	// drift inside the radius is still followed over a long fixation.
 	static constexpr int kMaxSamples = 90;
+	// The first fixation's restart: while it has at most kYoungFrames points
+	// (0.5 s at 30 fps), its last frames points' mean further than
+	// kMoveRadiusShare of the radius from the earlier points' mean. Not
+	// later: within a gaze fixation the noise moves such a mean by 100 px
+	// (restarts on it took the still-head jitter to 29 px).
+	static constexpr int kYoungFrames = 15;
+	static constexpr double kMoveRadiusShare = 2.0 / 3.0;
+	static constexpr int kMaxFrames = 30;   // PointerConfig::fixation_frames' range
 
 private:
 	double radius_px_ = 0.0;
@@ -300,7 +320,13 @@ private:
 	double sum_x_ = 0.0, sum_y_ = 0.0;
 	int candidate_n_ = 0;
 	double candidate_x_ = 0.0, candidate_y_ = 0.0;
+	double first_x_ = 0.0, first_y_ = 0.0;   // the candidate's first point
 	int outside_ = 0;
+	int fixations_ = 0;                      // since reset()
+	// The fixation's last frames_ points (a ring).
+	std::array<std::array<double, 2>, kMaxFrames> recent_{};
+	int recent_n_ = 0, recent_next_ = 0;
+	double recent_x_ = 0.0, recent_y_ = 0.0;
 };
 
 struct PointerConfig {

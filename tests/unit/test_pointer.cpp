@@ -945,6 +945,66 @@ TEST(FixationStabiliser, AveragesTheWanderOfAFixationAndFollowsAMove)
 	EXPECT_LE(on.move_frames, 6);   // 200 ms at 30 fps: the new fixation's mean
 }
 
+// A saccade caught mid-flight (one frame 140 px short of a 600 px move, as
+// the scenario's 50 ms saccades are at 30 fps) stays out of the fixation
+// that follows it: after a move, and when the stabiliser starts (after a
+// calibration) on such a frame.
+TEST(FixationStabiliser, LeavesTheMidSaccadeFrameOutOfTheNewFixation)
+{
+	FixationStabiliser stabiliser;
+	stabiliser.configure(150.0, 4);
+	// The filter's point is passed as given: what the test sees is the
+	// stabiliser's own choice.
+	auto step = [&](double x) { return stabiliser.update(x, 400.0, x, 400.0); };
+	for (int i = 0; i < 30; ++i)
+		step(800.0);
+	std::array<double, 2> out = step(1260.0);
+	EXPECT_DOUBLE_EQ(out[0], 800.0);   // one frame outside holds
+	for (int i = 0; i < 3; ++i)
+		out = step(1400.0);
+	EXPECT_NEAR(out[0], 1400.0, 1e-9);   // the new fixation, at once and exact
+
+	stabiliser.reset();
+	out = step(1260.0);
+	EXPECT_DOUBLE_EQ(out[0], 1260.0);   // no fixation yet: the filter's point
+	out = step(1400.0);
+	EXPECT_DOUBLE_EQ(out[0], 1400.0);
+	for (int i = 0; i < 2; ++i)
+		out = step(1400.0);
+	EXPECT_NEAR(out[0], 1400.0, 1e-9);
+	out = step(1420.0);   // and it is a fixation now: the mean, not the point
+	EXPECT_NEAR(out[0], 1405.0, 1e-9);
+}
+
+// After a calibration the head pointer's first fixation can form before the
+// head has turned to the new target; a turn inside the radius then moves it
+// at once while it is young. Later fixations average such a shift (a gaze
+// fixation's noise moves a 4-frame mean that far).
+TEST(FixationStabiliser, RestartsAYoungFirstFixationThatMovesInsideTheRadius)
+{
+	FixationStabiliser stabiliser;
+	stabiliser.configure(150.0, 4);
+	auto step = [&](double x) { return stabiliser.update(x, 400.0, x, 400.0); };
+	std::array<double, 2> out{};
+	for (int i = 0; i < 8; ++i)
+		out = step(600.0);
+	EXPECT_DOUBLE_EQ(out[0], 600.0);
+	for (int i = 0; i < 3; ++i)
+		out = step(720.0);   // 120 px: inside the radius, over two thirds of it
+	EXPECT_LT(out[0], 660.0);   // averaged in so far
+	out = step(720.0);
+	EXPECT_NEAR(out[0], 720.0, 1e-9);   // the last 4 points: restarted there
+
+	// A second fixation (after a move) averages the same shift.
+	for (int i = 0; i < 8; ++i)
+		out = step(1400.0);
+	EXPECT_NEAR(out[0], 1400.0, 1e-9);
+	for (int i = 0; i < 4; ++i)
+		out = step(1520.0);
+	EXPECT_LT(out[0], 1460.0);
+	EXPECT_GT(out[0], 1400.0);
+}
+
 // The Pointer's own path: fixation_radius_px switches the stabiliser on
 // after the One Euro filter, a calibration's target frames restart it.
 TEST(Pointer, FixationRadiusStabilisesTheOutput)
