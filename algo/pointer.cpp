@@ -976,28 +976,12 @@ std::array<double, 2> FixationStabiliser::update(double x, double y, double smoo
 		++n_;
 		candidate_n_ = 0;
 		outside_ = 0;
-		if (fixations_ == 1 && n_ <= kYoungFrames && frames_ >= 2) {
-			if (recent_n_ == frames_) {
-				recent_x_ -= recent_[recent_next_][0];
-				recent_y_ -= recent_[recent_next_][1];
-				--recent_n_;
-			}
-			recent_[recent_next_] = { x, y };
-			recent_next_ = (recent_next_ + 1) % frames_;
-			recent_x_ += x;
-			recent_y_ += y;
-			++recent_n_;
-			const int earlier = n_ - recent_n_;
-			if (recent_n_ == frames_ && earlier >= frames_ &&
-			    std::hypot(recent_x_ / recent_n_ - (sum_x_ - recent_x_) / earlier,
-				       recent_y_ / recent_n_ - (sum_y_ - recent_y_) / earlier) >
-				    kMoveRadiusShare * radius_px_) {
-				n_ = recent_n_;
-				sum_x_ = recent_x_;
-				sum_y_ = recent_y_;
-				recent_n_ = 0;
-				recent_x_ = recent_y_ = 0.0;
-			}
+		if (fixations_ == 1 && n_ <= kYoungFrames && frames_ >= 2 &&
+		    moved_inside_radius(x, y)) {
+			n_ = recent_n_;
+			sum_x_ = recent_x_;
+			sum_y_ = recent_y_;
+			clear_recent();
 		}
 		return { sum_x_ / n_, sum_y_ / n_ };
 	}
@@ -1022,8 +1006,7 @@ std::array<double, 2> FixationStabiliser::update(double x, double y, double smoo
 		sum_x_ = candidate_x_ - (drop_first ? first_x_ : 0.0);
 		sum_y_ = candidate_y_ - (drop_first ? first_y_ : 0.0);
 		++fixations_;
-		recent_n_ = 0;
-		recent_x_ = recent_y_ = 0.0;
+		clear_recent();
 		candidate_n_ = 0;
 		outside_ = 0;
 		return { sum_x_ / n_, sum_y_ / n_ };
@@ -1032,6 +1015,25 @@ std::array<double, 2> FixationStabiliser::update(double x, double y, double smoo
 	if (!fixed || outside_ >= frames_)
 		return { smooth_x, smooth_y };
 	return { mean_x, mean_y };
+}
+
+bool FixationStabiliser::moved_inside_radius(double x, double y)
+{
+	if (recent_n_ == frames_) {
+		recent_x_ -= recent_[recent_next_][0];
+		recent_y_ -= recent_[recent_next_][1];
+		--recent_n_;
+	}
+	recent_[recent_next_] = { x, y };
+	recent_next_ = (recent_next_ + 1) % frames_;
+	recent_x_ += x;
+	recent_y_ += y;
+	++recent_n_;
+	const int earlier = n_ - recent_n_;
+	return recent_n_ == frames_ && earlier >= frames_ &&
+	       std::hypot(recent_x_ / recent_n_ - (sum_x_ - recent_x_) / earlier,
+			  recent_y_ / recent_n_ - (sum_y_ - recent_y_) / earlier) >
+		       kMoveRadiusShare * radius_px_;
 }
 
 void Pointer::configure(const PointerConfig &config, const ScreenGeometry &screen)

@@ -296,7 +296,7 @@ public:
 		candidate_n_ = 0;
 		outside_ = 0;
 		fixations_ = 0;
-		recent_n_ = 0;
+		clear_recent();
 	}
 	// x, y: the unsmoothed point; smooth_x, smooth_y: the One Euro's.
 	std::array<double, 2> update(double x, double y, double smooth_x, double smooth_y);
@@ -327,6 +327,15 @@ private:
 	std::array<std::array<double, 2>, kMaxFrames> recent_{};
 	int recent_n_ = 0, recent_next_ = 0;
 	double recent_x_ = 0.0, recent_y_ = 0.0;
+	void clear_recent()
+	{
+		recent_n_ = 0;
+		recent_x_ = recent_y_ = 0.0;
+	}
+	// Adds (x, y), already in the mean, to the ring; true when the ring's
+	// mean has moved off the earlier points' (the young first fixation's
+	// restart).
+	bool moved_inside_radius(double x, double y);
 };
 
 struct PointerConfig {
