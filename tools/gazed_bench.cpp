@@ -9,6 +9,7 @@
 //   bench: N frames, landmarks X ms/frame, dlib Y ms/frame, ratio R,
 //          total Z ms/frame, allocations/frame A
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <memory>
@@ -267,6 +268,25 @@ int main(int argc, char **argv)
 				    "(ratio %.3f; edges step %.1f / %.1f us; %d eyes)\n",
 				    a.total_us, b.total_us, b.total_us > 0 ? a.total_us / b.total_us : 0.0,
 				    a.edges_us, b.edges_us, a.eyes);
+			// The eye-close detector on the same eyes, fastest of 3 per eye
+			// like the observation, so the two share a baseline.
+			using clock = std::chrono::steady_clock;
+			double close_us = 0.0;
+			float sink = 0.0f;
+			for (const EyeBenchInput &eye : eye_inputs) {
+				double best = 1e300;
+				for (int r = 0; r < 3; ++r) {
+					const auto t0 = clock::now();
+					sink += eye_models->close.open_probability(eye.image, eye.landmarks, eye.side);
+					best = std::min(best, std::chrono::duration<double, std::micro>(clock::now() - t0).count());
+				}
+				close_us += best;
+			}
+			close_us /= double(eye_inputs.size());
+			std::printf("eye-close per eye: %.1f us (%.3f of the observation with the limbus fit; "
+				    "%zu eyes; mean P(open) %.2f)\n",
+				    close_us, a.total_us > 0 ? close_us / a.total_us : 0.0, eye_inputs.size(),
+				    sink / (3.0 * double(eye_inputs.size())));
 		}
 	}
 	std::printf("stage result json: %.3f ms/frame\n", sums.format / n * 1e-6);

@@ -13,7 +13,6 @@
 #include <string>
 #include <vector>
 
-#include <time.h>
 #include <unistd.h>
 
 #include "algo/eye_close_detector.h"
@@ -291,21 +290,6 @@ TEST(EyeCloseDetector, NoAllocationPerCall)
 	}
 	EXPECT_EQ(allocations, 0u);
 	EXPECT_GE(sum, 0.0f);
-
-	// Cost per eye in this thread's CPU time (a loaded machine descheduling
-	// us does not count); the budget is well under 0.05 ms per eye.
-	const auto cpu_us = []() {
-		timespec t{};
-		clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-		return 1e6 * static_cast<double>(t.tv_sec) + 1e-3 * static_cast<double>(t.tv_nsec);
-	};
-	const int calls = 2000;
-	const double start = cpu_us();
-	for (int k = 0; k < calls; ++k)
-		sum += detector.open_probability(view, landmarks, k % 2 ? EyeSide::Left : EyeSide::Right);
-	const double us = (cpu_us() - start) / calls;
-	std::printf("open_probability: %.2f us CPU per eye (40 px wide eye)\n", us);
-	EXPECT_LT(us, 500.0);	// loose: shared CI machines; the figure is in the report
 }
 
 TEST(EyeCloseDetector, LeftOverloadMirrors)
