@@ -201,7 +201,8 @@ void GpioOutputs::update(const algo::FrameResult &result, std::int64_t t_ns)
 }
 
 // Starts a pulse on a trigger and ends it when the timerfd fires; the width
-// is measured between the midpoints of the two set() calls. The end is timed
+// is measured between the midpoints of the two set() calls, and the longest
+// call is kept: it bounds how far a midpoint is from the edge. The end is timed
 // from the return of the first set(), when the line has certainly risen, so
 // that a slow set() never makes the pulse on the line shorter than
 // pulse_width_ms (under emulation one came out 15.4 ms short); a switch input
@@ -212,10 +213,16 @@ void GpioOutputs::pulse_thread()
 	bool in_pulse = false;
 	std::int64_t start_ns = 0;
 	const std::int64_t width_ns = std::int64_t(config_.pulse_width_ms) * 1000000;
+	auto note_set_time = [&](std::int64_t ns) {
+		if (ns > set_max_ns_.load(std::memory_order_relaxed))
+			set_max_ns_.store(ns, std::memory_order_relaxed);
+	};
 	auto end_pulse = [&] {
 		const std::int64_t t0 = now_ns();
 		const bool ok = pulse_->set(false);
-		const std::int64_t width = (t0 + now_ns()) / 2 - start_ns;
+		const std::int64_t fallen_ns = now_ns();
+		note_set_time(fallen_ns - t0);
+		const std::int64_t width = (t0 + fallen_ns) / 2 - start_ns;
 		in_pulse = false;
 		if (!ok) {
 			pulse_errors_.fetch_add(1, std::memory_order_relaxed);
@@ -253,6 +260,7 @@ void GpioOutputs::pulse_thread()
 					pulse_busy_ = false;
 				} else {
 					const std::int64_t risen_ns = now_ns();
+					note_set_time(risen_ns - t0);
 					start_ns = (t0 + risen_ns) / 2;
 					in_pulse = true;
 					itimerspec spec{};
@@ -317,6 +325,7 @@ GpioStats GpioOutputs::stats() const
 	s.width_min_ms = double(width_min_ns_.load()) * 1e-6;
 	s.width_max_ms = double(width_max_ns_.load()) * 1e-6;
 	s.width_mean_ms = s.pulses ? double(width_sum_ns_.load()) * 1e-6 / double(s.pulses) : 0.0;
+	s.set_max_ms = double(set_max_ns_.load()) * 1e-6;
 	s.level_changes = level_changes_.load();
 	s.level_errors = level_errors_.load();
 	s.button_presses = presses_.load();
@@ -332,9 +341,10 @@ std::string GpioOutputs::summary() const
 	char part[256];
 	if (!config_.pulse_line.empty()) {
 		std::snprintf(part, sizeof(part),
-			      "pulse %llu pulses (width %.2f..%.2f ms, mean %.2f, target %d), %llu suppressed, %llu errors",
+			      "pulse %llu pulses (width %.2f..%.2f ms, mean %.2f, target %d, set() up to %.2f ms), "
+			      "%llu suppressed, %llu errors",
 			      (unsigned long long)s.pulses, s.width_min_ms, s.width_max_ms, s.width_mean_ms,
-			      config_.pulse_width_ms, (unsigned long long)s.suppressed,
+			      config_.pulse_width_ms, s.set_max_ms, (unsigned long long)s.suppressed,
 			      (unsigned long long)s.pulse_errors);
 		out += part;
 	}

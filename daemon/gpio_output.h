@@ -30,6 +30,9 @@ struct GpioStats {
 	double width_min_ms = 0.0;            // measured widths of the produced pulses
 	double width_max_ms = 0.0;
 	double width_mean_ms = 0.0;
+	// The longest set() call on the pulse line: the line changed somewhere
+	// inside it, so each edge's time is known to half of it.
+	double set_max_ms = 0.0;
 	std::uint64_t level_changes = 0;
 	std::uint64_t level_errors = 0;
 	std::uint64_t button_presses = 0;
@@ -83,6 +86,7 @@ private:
 	std::atomic<std::int64_t> width_min_ns_{ 0 };
 	std::atomic<std::int64_t> width_max_ns_{ 0 };
 	std::atomic<std::int64_t> width_sum_ns_{ 0 };
+	std::atomic<std::int64_t> set_max_ns_{ 0 };
 	std::atomic<std::uint64_t> level_changes_{ 0 };
 	std::atomic<std::uint64_t> level_errors_{ 0 };
 	std::atomic<std::uint64_t> presses_{ 0 };

@@ -249,8 +249,9 @@ constexpr double kToleranceMs = 15.0;
 constexpr double kGestureLateMs = 100.0;
 constexpr double kGestureOwnMs = 50.0;
 
-// t: first sample that shows the new value; gap: since the sample before,
-// the uncertainty of the edge's time.
+// t: when the first read that shows the new value returned; gap: since the
+// read before it began (a read reports the value at some instant inside
+// it), the uncertainty of the edge's time.
 struct Edge {
 	std::int64_t t;
 	char v;
@@ -289,20 +290,20 @@ Sampling sample_until_exit(Gazed &run, int value_fd, int level_fd, double timeou
 	if (realtime && sched_setscheduler(0, SCHED_FIFO, &param) != 0)
 		note(std::string("sampler stays SCHED_OTHER: ") + std::strerror(errno));
 	char last = '0';
-	std::int64_t previous = now_ns();
+	std::int64_t previous_start = now_ns();
 	int status = 0;
 	const std::int64_t until = now_ns() + std::int64_t(timeout_s * 1e9);
 	for (;;) {
-		const std::int64_t edge_previous = previous;
+		const std::int64_t start = now_ns();
 		const char v = sample(value_fd);
 		const std::int64_t t = now_ns();
 		++s.samples;
-		s.max_gap = std::max(s.max_gap, t - previous);
-		previous = t;
+		s.max_gap = std::max(s.max_gap, t - previous_start);
 		if (v != last && (v == '0' || v == '1')) {
-			s.edges.push_back({ t, v, t - edge_previous });
+			s.edges.push_back({ t, v, t - previous_start });
 			last = v;
 		}
+		previous_start = start;
 		if ((s.samples & 255) == 0) {
 			if (level_fd >= 0 && !s.level_seen_high && sample(level_fd) == '1')
 				s.level_seen_high = true;
@@ -334,14 +335,25 @@ struct Pulses {
 
 // The pulses among the edges, each width checked against target_ms: at most
 // early_ms short of it and late_ms over it, plus twice the sampling
-// uncertainty; gazed's own count and
-// mean (its summary line "N pulses (width ... mean M") must agree with them,
-// the mean within own_ms plus twice the sampling uncertainty (gazed times
-// the midpoints of its set() calls; the line changes somewhere inside them).
+// uncertainty; gazed's own count and mean (its summary line "N pulses (width
+// ... mean M ... set() up to S ms") must agree with them, the mean within
+// own_ms plus twice the sampling uncertainty plus S. gazed times the
+// midpoints of its set() calls and the line changes somewhere inside them,
+// so each edge is off by up to half a call; under TCG a call takes
+// milliseconds when the host preempts the vCPU (CI saw gazed's 102.49 ms
+// against 106.91 on the line; a run here, set() up to 7.76 ms). For the
+// same reason a pulse may be late by twice S beyond late_ms: gazed times the
+// end from the rise call's return, and the fall call is as slow.
 Pulses measure_pulses(const std::vector<Edge> &edges, double target_ms, double early_ms,
 		      double late_ms, const std::string &log, double own_ms)
 {
 	Pulses p;
+	const std::string self = log_line_with(log, " pulses (width");
+	const std::size_t mean_at = self.find("mean ");
+	const std::size_t set_at = self.find("set() up to ");
+	const bool self_complete = mean_at != std::string::npos && set_at != std::string::npos;
+	const double own = self_complete ? std::atof(self.c_str() + mean_at + 5) : 0.0;
+	const double set_ms = self_complete ? std::atof(self.c_str() + set_at + 12) : 0.0;
 	double shortest = target_ms, longest = target_ms, sum = 0.0;
 	for (std::size_t i = 0; i + 1 < edges.size(); i += 2) {
 		if (edges[i].v != '1' || edges[i + 1].v != '0') {
@@ -363,19 +375,24 @@ Pulses measure_pulses(const std::vector<Edge> &edges, double target_ms, double e
 	// Under emulation on a loaded host the guest loses whole time slices:
 	// what the sampler cannot see, it cannot hold against gazed.
 	const double slack = p.worst_gap_ms * 2.0;
-	if (p.count > 0 && (target_ms - shortest > early_ms + slack || longest - target_ms > late_ms + slack))
+	if (p.count > 0 &&
+	    (target_ms - shortest > early_ms + slack || longest - target_ms > late_ms + slack + 2.0 * set_ms))
 		fail("pulse widths " + p.widths + " ms: outside the configured " + std::to_string(target_ms) +
 		     " ms -" + std::to_string(early_ms) + "/+" + std::to_string(late_ms) +
-		     " (+ twice the sampling uncertainty " + std::to_string(p.worst_gap_ms) + " ms)");
-	const std::string self = log_line_with(log, " pulses (width");
+		     " (+ twice the sampling uncertainty " + std::to_string(p.worst_gap_ms) +
+		     " ms; late also + twice gazed's longest set() " + std::to_string(set_ms) + " ms)");
 	if (self.find(std::to_string(p.count) + " pulses") == std::string::npos)
 		fail("gazed's own count differs: '" + self + "' vs " + std::to_string(p.count) + " seen");
-	const std::size_t mean_at = self.find("mean ");
-	if (p.count > 0 && mean_at != std::string::npos) {
-		const double own = std::atof(self.c_str() + mean_at + 5);
-		if (std::abs(own - p.mean_ms) > own_ms + p.worst_gap_ms * 2.0)
+	if (p.count > 0 && !self_complete)
+		fail("gazed's summary has no mean width or set() time: '" + self + "'");
+	if (p.count > 0 && self_complete) {
+		const double allowed = own_ms + p.worst_gap_ms * 2.0 + set_ms;
+		if (std::abs(own - p.mean_ms) > allowed)
 			fail("gazed measured " + std::to_string(own) + " ms, the line showed " +
-			     std::to_string(p.mean_ms) + " ms");
+			     std::to_string(p.mean_ms) + " ms; allowed " + std::to_string(allowed) +
+			     " ms (" + std::to_string(own_ms) + " + twice the edges' sampling uncertainty " +
+			     std::to_string(p.worst_gap_ms) + " + gazed's longest set() " +
+			     std::to_string(set_ms) + ")");
 	}
 	return p;
 }

@@ -273,8 +273,11 @@ TEST(GpioOutputs, PulsesOnRisingFieldWithMinimumInterval)
 		EXPECT_EQ(pulse[i + 1].level, 0);
 		recorded_sum += double(pulse[i + 1].t_ns - pulse[i].t_ns) / kMs;
 	}
-	// What the record shows is what gazed measured.
-	EXPECT_NEAR(recorded_sum / 2.0, stats.width_mean_ms, 1.0);
+	// What the record shows is what gazed measured: the sim backend stamps
+	// the record inside set(), gazed times the call's midpoint, so each edge
+	// differs by up to half the longest call.
+	EXPECT_GT(stats.set_max_ms, 0.0);
+	EXPECT_NEAR(recorded_sum / 2.0, stats.width_mean_ms, 1.0 + stats.set_max_ms);
 	EXPECT_GE(double(pulse[3].t_ns - pulse[1].t_ns) / kMs, 300.0);
 	// The level line followed face: up, down, up, down, up, then inactive at close.
 	const auto level = read_record(dir + "/level.txt");
@@ -284,6 +287,7 @@ TEST(GpioOutputs, PulsesOnRisingFieldWithMinimumInterval)
 	EXPECT_EQ(level[6].level, 0);
 	EXPECT_EQ(stats.level_changes, 5u);
 	EXPECT_NE(gpio.summary().find("2 pulses"), std::string::npos) << gpio.summary();
+	EXPECT_NE(gpio.summary().find("set() up to "), std::string::npos) << gpio.summary();
 }
 
 TEST(GpioOutputs, ButtonPressesAreDebouncedAndCounted)
