@@ -37,7 +37,7 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
     COMMAND pointer_scenario run ${pointer_scenario_dir} gaze fixations)
   set_tests_properties(pointer_scenario_gaze_fixations PROPERTIES LABELS scenario
     FIXTURES_REQUIRED pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
-  gazed_known_failing(pointer_scenario_gaze_pointing "jitter 28 px, lag 0.32 s, limits 8 px, 0.25 s (test fixations 48 / 68 px within)")
+  gazed_known_failing(pointer_scenario_gaze_pointing "jitter 28 px, lag 0.32 s, limits 8 px, 0.25 s (test fixations 48 / 67 px within)")
   # The same face with the head kept still (a user who cannot turn it):
   # - _calibration: [eyes] gaze_edge_weight = 6 (docs/EYE_PIPELINE.md, "Edges
   #   in iris radii");
@@ -47,7 +47,7 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   #   [tracker] reframe_iou = 0.6 and [pointer] fixation_radius_px = 150
   #   (docs/POINTER.md, "Re-framing"): the test fixations' error, the
   #   calibration, and every pointing limit, whose lag this seed misses
-  #   (10 of 13 seeds within every limit).
+  #   (12 of 13 seeds within every limit, seed 5 not).
   set(pointer_still_dir ${PROJECT_BINARY_DIR}/pointer_scenario_still)
   add_test(NAME pointer_scenario_still_sequence
     COMMAND pointer_scenario make ${pointer_still_dir} 5 still)
@@ -72,7 +72,21 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       # The two calibration runs write the same DIR/gaze-calibration.
       RESOURCE_LOCK pointer_still_runs)
   endforeach()
-  gazed_known_failing(pointer_scenario_gaze_still_pointing "lag 0.58 s, limit 0.25 s (test fixations 43.5 / 84.5 px and jitter 6.1 px within; 10 of 13 seeds within every limit)")
+  gazed_known_failing(pointer_scenario_gaze_still_pointing "lag 0.35 s, limit 0.25 s (test fixations 40.1 / 87.5 px and jitter 5.5 px within; 12 of 13 seeds within every limit, this one not)")
+  # Seed 3 of the same still head, with the same keys: one of the 12 seeds
+  # that keep every limit (docs/POINTER.md, "Measured"), so that a change
+  # that loses the still-head gaze pointer fails here and not only in a
+  # 13-seed evaluation. Every check: the calibration and the pointing.
+  set(pointer_still3_dir ${PROJECT_BINARY_DIR}/pointer_scenario_still3)
+  add_test(NAME pointer_scenario_still3_sequence
+    COMMAND pointer_scenario make ${pointer_still3_dir} 3 still)
+  set_tests_properties(pointer_scenario_still3_sequence PROPERTIES LABELS scenario
+    FIXTURES_SETUP pointer_still3_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  add_test(NAME pointer_scenario_gaze_still3_all
+    COMMAND pointer_scenario run ${pointer_still3_dir} gaze all)
+  set_tests_properties(pointer_scenario_gaze_still3_all PROPERTIES LABELS scenario
+    FIXTURES_REQUIRED pointer_still3_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
+    ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes};GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
   # The same still-head calibration, then the head turned by 5 deg yaw and
   # -3 deg pitch for the test fixations (a user who settles differently
   # after calibrating; docs/POINTER.md, "The head moved after the
@@ -114,11 +128,11 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       FIXTURES_REQUIRED pointer_${turn}_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
       ENVIRONMENT "${still_head_env}")
   endforeach()
-  gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 122.8 / 161.9 px, limits 60 / 100 px, after a head turn of 5 / -3 deg")
+  gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 128.1 / 174.7 px, limits 60 / 100 px, after a head turn of 5 / -3 deg")
   # _depth_moved_fixations: the same with the eyeballs 4 mm shallower
   # ([eyes] eyeball_depth_mm = -4; docs/POINTER.md, "Eyeball depth"): the
-  # test fixations after the turn within their limits (its lag, 0.28 s,
-  # is not checked here; 6 of 13 seeds meet every limit).
+  # test fixations after the turn within their limits (its lag, 0.38 s,
+  # is not checked here; 8 of 13 seeds meet every limit).
   add_test(NAME pointer_scenario_gaze_depth_moved_fixations
     COMMAND pointer_scenario run ${PROJECT_BINARY_DIR}/pointer_scenario_moved gaze fixations)
   set_tests_properties(pointer_scenario_gaze_depth_moved_fixations PROPERTIES LABELS scenario
@@ -128,7 +142,7 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
     RESOURCE_LOCK pointer_moved_gaze_runs)
   set_tests_properties(pointer_scenario_gaze_moved_fixations PROPERTIES
     RESOURCE_LOCK pointer_moved_gaze_runs)
-  gazed_known_failing(pointer_scenario_gaze_drift_pointing "test fixations 105.7 / 134.9 px after the drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg (1 of 13 seeds within every limit)")
+  gazed_known_failing(pointer_scenario_gaze_drift_pointing "test fixations 106.7 / 136.6 px after the drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg (1 of 13 seeds within every limit)")
   # The same, with a head sweep at the centre after the validation targets
   # (head_sweep_ms; docs/POINTER.md, "Head compensation"):
   # - _sweep_calibration: the calibration with its compensation;
@@ -153,6 +167,6 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       FIXTURES_REQUIRED pointer_sweep_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
       ENVIRONMENT "${still_head_env}")
   endforeach()
-  gazed_known_failing(pointer_scenario_gaze_sweep_fixations "test fixations 77.1 / 135.5 px, limits 60 / 100 px, after a head turn of 5 / -3 deg with the head compensation (122.8 / 161.9 without)")
-  gazed_known_failing(pointer_scenario_gaze_sweep_drift_pointing "test fixations 109.3 / 149.2 px with the head compensation and a drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg")
+  gazed_known_failing(pointer_scenario_gaze_sweep_fixations "test fixations 76.8 / 137.9 px, limits 60 / 100 px, after a head turn of 5 / -3 deg with the head compensation (128.1 / 174.7 without)")
+  gazed_known_failing(pointer_scenario_gaze_sweep_drift_pointing "test fixations 109.0 / 141.0 px with the head compensation and a drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg")
 endif()
