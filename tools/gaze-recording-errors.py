@@ -26,7 +26,13 @@ Prints (docs/POINTER.md, "The gaze pointer's recording"):
   calibration could reach on this recording; its inverse diagonal is the
   gaze's gain (measured degrees per true degree, yaw and pitch); the
   frame-to-frame spread within fixations, mapped through it, is the jitter
-  in true degrees before the pointer's filters.
+  in true degrees before the pointer's filters;
+- per eye, the eye-corner landmarks' midpoint against the truth's corners
+  (x, px; the corner anchor places the eyeball from it): mean and spread,
+  and its least-squares line in the true pupil's place in the eye (x from
+  the true corners' midpoint, in eye widths) and the true head yaw (deg from
+  its mean): a corner error that follows the eye or the head moves the
+  eyeball with it, which the pipeline cannot tell from a gaze or head turn.
 Plain Python, no third-party modules.
 """
 import json
@@ -139,6 +145,7 @@ def main():
         print('    the pupil moves, px: ' + '; '.join(moves))
 
     fixations(truth, by_frame, starts)
+    corners(truth, results)
 
 
 def solve3(m, v):
@@ -203,6 +210,51 @@ def fixations(truth, by_frame, starts):
               1.0 / coef[0][0] if coef[0][0] else float('inf'),
               1.0 / coef[1][1] if coef[1][1] else float('inf'),
               math.sqrt(spread[0] / len(fixes)), math.sqrt(spread[1] / len(fixes)), held, total))
+
+
+
+def corners(truth, results):
+    # The 68-point layout's outer and inner corners of each eye.
+    index = {'right': (36, 39), 'left': (42, 45)}
+    for eye, (a, b) in index.items():
+        rows = []
+        for r in results:
+            lm = r.get('landmarks')
+            if not r.get('face') or not lm or r['frame'] >= len(truth):
+                continue
+            t = truth[r['frame']]
+            e = t.get(eye, {})
+            if not t.get('face') or 'lids_px' not in e or e.get('closed') or not e.get('pupil_visible'):
+                continue
+            lids = e['lids_px']
+            mid = (lids[0][0] + lids[3][0]) / 2
+            width = abs(lids[3][0] - lids[0][0])
+            if width < 1.0:
+                continue
+            rows.append(((lm[a][0] + lm[b][0]) / 2 - mid, (e['pupil_px'][0] - mid) / width,
+                         t['head']['yaw_deg']))
+        if len(rows) < 10:
+            print('%s eye corners: fewer than 10 frames with open eyes' % eye)
+            continue
+        yaw0 = statistics.fmean(r[2] for r in rows)
+        # A still head's yaw does not vary: its column is left out (0).
+        yaw_varies = max(r[2] for r in rows) - min(r[2] for r in rows) > 0.5
+        x = [(1.0, r[1], r[2] - yaw0 if yaw_varies else 0.0) for r in rows]
+        normal = [[sum(v[i] * v[j] for v in x) for j in range(3)] for i in range(3)]
+        if not yaw_varies:
+            normal[2][2] = 1.0
+        c = solve3(normal, [sum(v[i] * r[0] for v, r in zip(x, rows)) for i in range(3)])
+        if c is None:
+            # Nothing varies but the error (the eyes still too): its mean.
+            c = [statistics.fmean(r[0] for r in rows), 0.0, 0.0]
+        resid = [r[0] - (c[0] + c[1] * v[1] + c[2] * v[2]) for v, r in zip(x, rows)]
+        print('%s eye corners: x error %+.2f px mean, %.2f sd (%d frames); per eye width of the '
+              'pupil\'s place %+.2f px, per deg of head yaw %+.3f px, %.2f sd left (the pupil '
+              'spans %.2f eye widths, the yaw %.1f deg)' % (
+                  eye, statistics.fmean(r[0] for r in rows), statistics.pstdev(r[0] for r in rows),
+                  len(rows), c[1], c[2], statistics.pstdev(resid),
+                  max(r[1] for r in rows) - min(r[1] for r in rows),
+                  max(r[2] for r in rows) - min(r[2] for r in rows)))
 
 
 if __name__ == '__main__':
