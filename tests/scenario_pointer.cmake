@@ -12,6 +12,12 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
     GAZED_BIN="$<TARGET_FILE:gazed>")
   add_dependencies(pointer_scenario gazed gazed-make-sequence)
   set(pointer_scenario_dir ${PROJECT_BINARY_DIR}/pointer_scenario)
+  # `pointer_scenario make DIR ARGN` as the fixture pointer_NAME_sequence.
+  function(pointer_scenario_sequence name dir)
+    add_test(NAME pointer_scenario_${name}_sequence COMMAND pointer_scenario make ${dir} ${ARGN})
+    set_tests_properties(pointer_scenario_${name}_sequence PROPERTIES LABELS scenario
+      FIXTURES_SETUP pointer_${name}_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  endfunction()
   add_test(NAME pointer_scenario_sequence COMMAND pointer_scenario make ${pointer_scenario_dir})
   set_tests_properties(pointer_scenario_sequence PROPERTIES LABELS scenario
     FIXTURES_SETUP pointer_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
@@ -49,16 +55,12 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   #   calibration, and every pointing limit, whose lag this seed misses
   #   (12 of 13 seeds within every limit, seed 5 not).
   set(pointer_still_dir ${PROJECT_BINARY_DIR}/pointer_scenario_still)
-  add_test(NAME pointer_scenario_still_sequence
-    COMMAND pointer_scenario make ${pointer_still_dir} 5 still)
-  set_tests_properties(pointer_scenario_still_sequence PROPERTIES LABELS scenario
-    FIXTURES_SETUP pointer_still_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  pointer_scenario_sequence(still ${pointer_still_dir} 5 still)
   set(still_head_eyes "gaze_centre = \"limbus_height\"\ntwo_eye_disparity_frames = 50\ngaze_edge_weight = 6")
+  set(still_head_env "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes};GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
   foreach(variant calibration fixations limbus_calibration pointing)
     set(checks ${variant})
-    set(env "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes}"
-      "GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6"
-      "GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
+    set(env "${still_head_env}")
     if(variant STREQUAL "calibration")
       set(env "GAZED_SCENARIO_EYES_KEYS=gaze_edge_weight = 6")
     elseif(variant STREQUAL "limbus_calibration")
@@ -78,15 +80,12 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   # that loses the still-head gaze pointer fails here and not only in a
   # 13-seed evaluation. Every check: the calibration and the pointing.
   set(pointer_still3_dir ${PROJECT_BINARY_DIR}/pointer_scenario_still3)
-  add_test(NAME pointer_scenario_still3_sequence
-    COMMAND pointer_scenario make ${pointer_still3_dir} 3 still)
-  set_tests_properties(pointer_scenario_still3_sequence PROPERTIES LABELS scenario
-    FIXTURES_SETUP pointer_still3_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  pointer_scenario_sequence(still3 ${pointer_still3_dir} 3 still)
   add_test(NAME pointer_scenario_gaze_still3_all
     COMMAND pointer_scenario run ${pointer_still3_dir} gaze all)
   set_tests_properties(pointer_scenario_gaze_still3_all PROPERTIES LABELS scenario
     FIXTURES_REQUIRED pointer_still3_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
-    ENVIRONMENT "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes};GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
+    ENVIRONMENT "${still_head_env}")
   # The same still-head calibration, then the head turned by 5 deg yaw and
   # -3 deg pitch for the test fixations (a user who settles differently
   # after calibrating; docs/POINTER.md, "The head moved after the
@@ -100,17 +99,13 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   # - _unmoved_drift_pointing: the drift correction when nothing moved
   #   keeps every limit (before the fit's own centre residual was kept, it
   #   shifted the screen by it: 137 px).
-  set(still_head_env "GAZED_SCENARIO_EYES_KEYS=${still_head_eyes};GAZED_SCENARIO_TRACKER_KEYS=reframe_iou = 0.6;GAZED_SCENARIO_POINTER_KEYS=fixation_radius_px = 150")
   foreach(turn moved unmoved)
     if(turn STREQUAL "moved")
       set(make_turn 5 -3)
     else()
       set(make_turn 0 0)
     endif()
-    add_test(NAME pointer_scenario_${turn}_sequence
-      COMMAND pointer_scenario make ${PROJECT_BINARY_DIR}/pointer_scenario_${turn} 5 moved ${make_turn})
-    set_tests_properties(pointer_scenario_${turn}_sequence PROPERTIES LABELS scenario
-      FIXTURES_SETUP pointer_${turn}_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+    pointer_scenario_sequence(${turn} ${PROJECT_BINARY_DIR}/pointer_scenario_${turn} 5 moved ${make_turn})
   endforeach()
   foreach(variant moved_fixations drift_pointing unmoved_drift_pointing)
     set(turn moved)
@@ -149,10 +144,7 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
   # - _sweep_fixations and _sweep_drift_pointing: the compensation alone and
   #   with a drift correction after it, known-failing.
   set(pointer_sweep_dir ${PROJECT_BINARY_DIR}/pointer_scenario_sweep)
-  add_test(NAME pointer_scenario_sweep_sequence
-    COMMAND pointer_scenario make ${pointer_sweep_dir} 5 moved-sweep 5 -3)
-  set_tests_properties(pointer_scenario_sweep_sequence PROPERTIES LABELS scenario
-    FIXTURES_SETUP pointer_sweep_sequence SKIP_RETURN_CODE 77 TIMEOUT 900)
+  pointer_scenario_sequence(sweep ${pointer_sweep_dir} 5 moved-sweep 5 -3)
   foreach(variant sweep_calibration sweep_fixations sweep_drift_pointing)
     if(variant STREQUAL "sweep_calibration")
       set(run gaze-sweep calibration)
