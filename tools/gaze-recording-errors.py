@@ -212,7 +212,6 @@ def fixations(truth, by_frame, starts):
               math.sqrt(spread[0] / len(fixes)), math.sqrt(spread[1] / len(fixes)), held, total))
 
 
-
 def corners(truth, results):
     # The 68-point layout's outer and inner corners of each eye.
     index = {'right': (36, 39), 'left': (42, 45)}
