@@ -189,6 +189,8 @@ const std::vector<Key> &keys()
 		{ "head_pose", "principal_y", number(-1.0, 100000.0, [](Config &c, double v) { c.principal_y = v; }) },
 		{ "head_pose", "identity_prior", number(0.0, 1e6, [](Config &c, double v) { c.tracker.head_pose.w_identity = v; }) },
 		{ "head_pose", "focal_prior", number(0.0, 1e6, [](Config &c, double v) { c.tracker.head_pose.w_focal = v; }) },
+		{ "head_pose", "rotation_smoothing", number(0.0, 1e6, [](Config &c, double v) { c.tracker.head_pose.w_rotation_smooth = v; }) },
+		{ "head_pose", "translation_smoothing", number(0.0, 1e6, [](Config &c, double v) { c.tracker.head_pose.w_translation_smooth = v; }) },
 		{ "head_pose", "calibration_frames", integer(1, 200, [](Config &c, std::int64_t v) { c.tracker.head_pose.calibration_frames = int(v); }) },
 
 		{ "output", "results", string([](Config &c, const std::string &v, std::string &) { c.results = v; return true; }) },

@@ -39,6 +39,10 @@ TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
 	// The shipped file once kept the paper's 1e-5 after the code moved to 10.
 	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_identity, built_in.tracker.head_pose.w_identity);
 	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_focal, built_in.tracker.head_pose.w_focal);
+	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_rotation_smooth,
+			 built_in.tracker.head_pose.w_rotation_smooth);
+	EXPECT_DOUBLE_EQ(from_file.tracker.head_pose.w_translation_smooth,
+			 built_in.tracker.head_pose.w_translation_smooth);
 	EXPECT_EQ(from_file.tracker.landmark_inits, built_in.tracker.landmark_inits);
 	EXPECT_EQ(from_file.tracker.box_hold_px, built_in.tracker.box_hold_px);
 	EXPECT_DOUBLE_EQ(from_file.tracker.reframe_iou, built_in.tracker.reframe_iou);
@@ -66,6 +70,7 @@ TEST(Config, ValuesAreApplied)
 	ASSERT_TRUE(parse("[camera]\nsource = \"replay:/tmp/x.mp4\"\nbuffers = 6\nloop = true\n"
 			  "[tracker]\ndetector_upsample = 0\nmin_fit_quality = 0.5\n"
 			  "[head_pose]\nfocal_px = 612.5\ncalibration_frames = 12\n"
+			  "rotation_smoothing = 0.25\ntranslation_smoothing = 0.025\n"
 			  "[output]\nresults = \"-\"\n[daemon]\nlog_level = \"debug\"\nmax_frames = 7\n",
 			  config, error))
 		<< error;
@@ -76,6 +81,8 @@ TEST(Config, ValuesAreApplied)
 	EXPECT_FLOAT_EQ(config.tracker.min_fit_quality, 0.5f);
 	EXPECT_DOUBLE_EQ(config.tracker.head_pose.focal_px, 612.5);
 	EXPECT_EQ(config.tracker.head_pose.calibration_frames, 12);
+	EXPECT_DOUBLE_EQ(config.tracker.head_pose.w_rotation_smooth, 0.25);
+	EXPECT_DOUBLE_EQ(config.tracker.head_pose.w_translation_smooth, 0.025);
 	EXPECT_EQ(config.results, "-");
 	EXPECT_EQ(config.log_level, LogLevel::Debug);
 	EXPECT_EQ(config.max_frames, 7);
@@ -136,6 +143,7 @@ TEST(Config, BadValuesNameTheKeyAndWhy)
 		{ "[tracker]\nmin_fit_quality = 1.5\n", "tracker.min_fit_quality", "between 0 and 1" },
 		{ "[tracker]\ndetector_upsample = 3\n", "tracker.detector_upsample", "between 0 and 2" },
 		{ "[head_pose]\nfocal_px = -5\n", "head_pose.focal_px", "between" },
+		{ "[head_pose]\nrotation_smoothing = -1\n", "head_pose.rotation_smoothing", "between" },
 		{ "[daemon]\nlog_level = \"loud\"\n", "daemon.log_level", "loud" },
 	};
 	for (const Case &c : cases) {
