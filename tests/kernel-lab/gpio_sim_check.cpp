@@ -349,11 +349,16 @@ Pulses measure_pulses(const std::vector<Edge> &edges, double target_ms, double e
 {
 	Pulses p;
 	const std::string self = log_line_with(log, " pulses (width");
-	const std::size_t mean_at = self.find("mean ");
-	const std::size_t set_at = self.find("set() up to ");
-	const bool self_complete = mean_at != std::string::npos && set_at != std::string::npos;
-	const double own = self_complete ? std::atof(self.c_str() + mean_at + 5) : 0.0;
-	const double set_ms = self_complete ? std::atof(self.c_str() + set_at + 12) : 0.0;
+	// The number after a label in gazed's summary line.
+	const auto number_after = [&self](const std::string &label, double &value) {
+		const std::size_t at = self.find(label);
+		value = at == std::string::npos ? 0.0 : std::atof(self.c_str() + at + label.size());
+		return at != std::string::npos;
+	};
+	double own = 0.0, set_ms = 0.0;
+	const bool has_mean = number_after("mean ", own);
+	const bool has_set = number_after("set() up to ", set_ms);
+	const bool self_complete = has_mean && has_set;
 	double shortest = target_ms, longest = target_ms, sum = 0.0;
 	for (std::size_t i = 0; i + 1 < edges.size(); i += 2) {
 		if (edges[i].v != '1' || edges[i + 1].v != '0') {
