@@ -16,8 +16,11 @@
 //   w2 = 100  * sum_j (delta_j / sigma_j)^2: expression prior, every fit.
 //   w3 = 10   * sum_j ((delta_j - delta_prev_j) / sigma_j)^2: expression
 //             smoothness against the previous frame, tracking only.
-//   w4 = 1    * |log(R R_prev^T)|^2 in deg^2: rotation smoothness.
-//   w5 = 0.1  * |t - t_prev|^2 in mm^2: translation smoothness.
+//   w4 = 0.25 * |log(R R_prev^T)|^2 in deg^2: rotation smoothness.
+//   w5 = 0.025 * |t - t_prev|^2 in mm^2: translation smoothness. Our
+//             reading of the paper's weights was 1 and 0.1; those made the
+//             pose a frame late in a fast head turn, and the gaze with it
+//             (docs/POINTER.md, "Head-pose smoothing").
 //   w_focal = 0.01 * (f - f0)^2, px^2: a focal prior of ours (not one of
 //             the paper's weights) towards f0 = the configured focal or the
 //             image width (a 53 degree horizontal field of view, typical of
@@ -103,8 +106,8 @@ struct HeadPoseConfig {
 	double w_identity = 10.0;       // w1 (paper: 1e-5), see above
 	double w_expression = 100.0;    // w2
 	double w_expression_smooth = 10.0; // w3
-	double w_rotation_smooth = 1.0; // w4, per deg^2
-	double w_translation_smooth = 0.1; // w5, per mm^2
+	double w_rotation_smooth = 0.25;    // w4, per deg^2
+	double w_translation_smooth = 0.025; // w5, per mm^2
 	double w_focal = 0.01;          // ours, per px^2
 	int max_iterations = 15;        // LM iterations per frame
 	int calibration_iterations = 30; // LM iterations of the identity solve

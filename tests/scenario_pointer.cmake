@@ -123,7 +123,7 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       FIXTURES_REQUIRED pointer_${turn}_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
       ENVIRONMENT "${still_head_env}")
   endforeach()
-  gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 128.1 / 174.7 px, limits 60 / 100 px, after a head turn of 5 / -3 deg")
+  gazed_known_failing(pointer_scenario_gaze_moved_fixations "test fixations 128.0 / 174.7 px, limits 60 / 100 px, after a head turn of 5 / -3 deg")
   # _depth_moved_fixations: the same with the eyeballs 4 mm shallower
   # ([eyes] eyeball_depth_mm = -4; docs/POINTER.md, "Eyeball depth"): the
   # test fixations after the turn within their limits (its lag, 0.38 s,
@@ -159,6 +159,6 @@ if(TARGET gazed AND TARGET gazed-make-sequence)
       FIXTURES_REQUIRED pointer_sweep_sequence SKIP_RETURN_CODE 77 TIMEOUT 900
       ENVIRONMENT "${still_head_env}")
   endforeach()
-  gazed_known_failing(pointer_scenario_gaze_sweep_fixations "test fixations 76.8 / 137.9 px, limits 60 / 100 px, after a head turn of 5 / -3 deg with the head compensation (128.1 / 174.7 without)")
-  gazed_known_failing(pointer_scenario_gaze_sweep_drift_pointing "test fixations 109.0 / 141.0 px with the head compensation and a drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg")
+  gazed_known_failing(pointer_scenario_gaze_sweep_fixations "test fixations 77.7 / 138.7 px, limits 60 / 100 px, after a head turn of 5 / -3 deg with the head compensation (128.0 / 174.7 without)")
+  gazed_known_failing(pointer_scenario_gaze_sweep_drift_pointing "test fixations 108.0 / 139.4 px with the head compensation and a drift correction, limits 60 / 100 px, after a head turn of 5 / -3 deg")
 endif()

@@ -1,4 +1,5 @@
 // gazed-headpose-accuracy [--seed S] [--frames N] [--calibration-frames C] [--noise PX] [--identity-prior W]
+//     [--rotation-smoothing W4] [--translation-smoothing W5]
 //
 // Accuracy of algo::HeadPoseEstimator on synthetic landmarks: random subjects
 // (identity within the model's modes), expressions and blinks, poses in yaw
@@ -78,6 +79,8 @@ int main(int argc, char **argv)
 	int calibration = 20;
 	double noise = 1.0;
 	double w_identity = gazed::algo::HeadPoseConfig{}.w_identity;
+	double w_rotation_smooth = gazed::algo::HeadPoseConfig{}.w_rotation_smooth;
+	double w_translation_smooth = gazed::algo::HeadPoseConfig{}.w_translation_smooth;
 	for (int i = 1; i < argc; i++) {
 		if (!std::strcmp(argv[i], "--seed") && i + 1 < argc) {
 			seed = static_cast<unsigned>(std::strtoul(argv[++i], nullptr, 10));
@@ -87,12 +90,17 @@ int main(int argc, char **argv)
 			calibration = std::atoi(argv[++i]);
 		} else if (!std::strcmp(argv[i], "--identity-prior") && i + 1 < argc) {
 			w_identity = std::atof(argv[++i]);
+		} else if (!std::strcmp(argv[i], "--rotation-smoothing") && i + 1 < argc) {
+			w_rotation_smooth = std::atof(argv[++i]);
+		} else if (!std::strcmp(argv[i], "--translation-smoothing") && i + 1 < argc) {
+			w_translation_smooth = std::atof(argv[++i]);
 		} else if (!std::strcmp(argv[i], "--noise") && i + 1 < argc) {
 			noise = std::atof(argv[++i]);
 		} else {
 			std::fprintf(stderr,
 				     "usage: %s [--seed S] [--frames N] [--calibration-frames C]"
-				     " [--noise PX] [--identity-prior W]\n",
+				     " [--noise PX] [--identity-prior W]"
+				     " [--rotation-smoothing W4] [--translation-smoothing W5]\n",
 				     argv[0]);
 			return 2;
 		}
@@ -107,6 +115,8 @@ int main(int argc, char **argv)
 	algo::HeadPoseConfig config;
 	config.calibration_frames = calibration;
 	config.w_identity = w_identity;
+	config.w_rotation_smooth = w_rotation_smooth;
+	config.w_translation_smooth = w_translation_smooth;
 	std::string error;
 	static algo::HeadPoseEstimator estimator;
 	if (!estimator.configure(config, camera.width, camera.height, error)) {
@@ -181,8 +191,9 @@ int main(int argc, char **argv)
 		else
 			single_known.failures++;
 	}
-	std::printf("camera 640x480, focal 600 px, noise %.2f px, calibration %d frames, seed %u\n",
-		    noise, calibration, seed);
+	std::printf("camera 640x480, focal 600 px, noise %.2f px, calibration %d frames, seed %u, "
+		    "smoothing %g / %g\n",
+		    noise, calibration, seed, w_rotation_smooth, w_translation_smooth);
 	print("calibration frames", calibration_frames);
 	print("moving, calibrated", moving);
 	print("still, calibrated", still);

@@ -70,7 +70,7 @@ TEST(Config, ValuesAreApplied)
 	ASSERT_TRUE(parse("[camera]\nsource = \"replay:/tmp/x.mp4\"\nbuffers = 6\nloop = true\n"
 			  "[tracker]\ndetector_upsample = 0\nmin_fit_quality = 0.5\n"
 			  "[head_pose]\nfocal_px = 612.5\ncalibration_frames = 12\n"
-			  "rotation_smoothing = 0.25\ntranslation_smoothing = 0.025\n"
+			  "rotation_smoothing = 2.5\ntranslation_smoothing = 0.3\n"
 			  "[output]\nresults = \"-\"\n[daemon]\nlog_level = \"debug\"\nmax_frames = 7\n",
 			  config, error))
 		<< error;
@@ -81,8 +81,8 @@ TEST(Config, ValuesAreApplied)
 	EXPECT_FLOAT_EQ(config.tracker.min_fit_quality, 0.5f);
 	EXPECT_DOUBLE_EQ(config.tracker.head_pose.focal_px, 612.5);
 	EXPECT_EQ(config.tracker.head_pose.calibration_frames, 12);
-	EXPECT_DOUBLE_EQ(config.tracker.head_pose.w_rotation_smooth, 0.25);
-	EXPECT_DOUBLE_EQ(config.tracker.head_pose.w_translation_smooth, 0.025);
+	EXPECT_DOUBLE_EQ(config.tracker.head_pose.w_rotation_smooth, 2.5);
+	EXPECT_DOUBLE_EQ(config.tracker.head_pose.w_translation_smooth, 0.3);
 	EXPECT_EQ(config.results, "-");
 	EXPECT_EQ(config.log_level, LogLevel::Debug);
 	EXPECT_EQ(config.max_frames, 7);
