@@ -317,6 +317,20 @@ std::string format_status_reply(const ControlStatus &s, std::int64_t now_ns)
 		g.add("button_presses", s.gpio_button_presses);
 		g.close();
 	}
+	o.key("mqtt");
+	{
+		JsonObject m(out);
+		m.add("enabled", s.mqtt.enabled);
+		m.add("connected", s.mqtt.connected);
+		m.add("queued", s.mqtt.queued);
+		m.add("acknowledged", s.mqtt.acknowledged);
+		m.add("buffered", s.mqtt.buffered);
+		m.add("dropped", s.mqtt.dropped);
+		m.add("connects", s.mqtt.connects);
+		m.add("connect_failures", s.mqtt.connect_failures);
+		m.add("last_error", s.mqtt.last_error);
+		m.close();
+	}
 	o.key("recording");
 	{
 		JsonObject r(out);

@@ -51,6 +51,20 @@ struct CalibrationStatus {
 	bool head_compensated = false; // the fit carries a head sweep's compensation
 };
 
+// The [mqtt] publisher's counts (daemon/mqtt_publisher.h), as the loop
+// last copied them.
+struct MqttStatus {
+	bool enabled = false;
+	bool connected = false;
+	std::uint64_t queued = 0;
+	std::uint64_t acknowledged = 0;
+	std::uint64_t dropped = 0;
+	std::uint64_t buffered = 0;
+	std::uint64_t connects = 0;
+	std::uint64_t connect_failures = 0;
+	char last_error[384] = "";
+};
+
 // What `status` reports; fixed size so the loop copies it without allocating.
 struct ControlStatus {
 	std::int64_t published_ns = 0;        // monotonic time of this snapshot
@@ -98,6 +112,7 @@ struct ControlStatus {
 	std::uint64_t gpio_pulses = 0;
 	std::uint64_t gpio_suppressed = 0;
 	std::uint64_t gpio_button_presses = 0;
+	MqttStatus mqtt;
 	// A `record` in progress and the last one finished.
 	bool recording = false;
 	char record_path[256] = "";

@@ -11,6 +11,7 @@
 #include "daemon/config.h"
 #include "daemon/daemon.h"
 #include "daemon/log.h"
+#include "daemon/mqtt_publisher.h"
 #include "daemon/profiles.h"
 
 using namespace gazed::daemon;
@@ -180,6 +181,20 @@ int main(int argc, char **argv)
 	}
 
 	if (check_only) {
+#if GAZED_WITH_MQTT
+		// Its files too: a wrong CA or key file would otherwise show only
+		// when the daemon starts.
+		if (config.mqtt.enabled) {
+			MqttConfig mqtt = config.mqtt;
+			std::string error;
+			if (!MqttPublisher::check(mqtt, error)) {
+				std::fprintf(stderr, "gazed: error: %s: %s\n",
+					     config_path.empty() ? "built-in defaults" : config_path.c_str(),
+					     error.c_str());
+				return kExitConfig;
+			}
+		}
+#endif
 		std::printf("gazed: %s: ok (profile %s)\n",
 			    config_path.empty() ? "built-in defaults" : config_path.c_str(),
 			    config.profiles.active.c_str());

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <tuple>
 
 #include "daemon/log.h"
 
@@ -23,6 +24,18 @@ std::once_flag g_lib_init;
 bool readable(const std::string &path)
 {
 	return access(path.c_str(), R_OK) == 0;
+}
+
+// libmosquitto loads PEM only; a file without the marker is the wrong file
+// (a key for a certificate, DER), said now rather than at every connect.
+bool has_pem(const std::string &path, const char *marker)
+{
+	std::ifstream in(path);
+	std::string line;
+	while (std::getline(in, line))
+		if (line.rfind("-----BEGIN ", 0) == 0 && line.find(marker) != std::string::npos)
+			return true;
+	return false;
 }
 
 std::string host_name()
@@ -63,6 +76,83 @@ MqttPublisher::~MqttPublisher()
 	stop(0);
 }
 
+bool MqttPublisher::check(MqttConfig &config, std::string &error)
+{
+	if (config.device_id.empty())
+		config.device_id = host_name();
+	if (!valid_topic_level(config.device_id)) {
+		error = "mqtt.device_id '" + config.device_id +
+			"': must be one topic level (no '/', '+', '#')";
+		return false;
+	}
+	if (!valid_subtopic(config.topic_prefix)) {
+		error = "mqtt.topic_prefix '" + config.topic_prefix +
+			"': must be a topic without wildcards or a leading/trailing '/'";
+		return false;
+	}
+	if (config.host.empty()) {
+		error = "mqtt.host: empty";
+		return false;
+	}
+	if (config.port < 1 || config.port > 65535) {
+		error = "mqtt.port " + std::to_string(config.port) + ": not in 1..65535";
+		return false;
+	}
+	// libmosquitto refuses keepalives under 5 s.
+	if (config.keepalive_s < 5 || config.keepalive_s > 65535) {
+		error = "mqtt.keepalive_s " + std::to_string(config.keepalive_s) + ": not in 5..65535";
+		return false;
+	}
+	if (config.buffer_events < 1 || config.buffer_events > 1000000) {
+		error = "mqtt.buffer_events " + std::to_string(config.buffer_events) +
+			": not in 1..1000000";
+		return false;
+	}
+	if (!(config.reconnect_min_s > 0.0) || config.reconnect_max_s < config.reconnect_min_s) {
+		error = "mqtt.reconnect_min_s/reconnect_max_s: need 0 < min <= max";
+		return false;
+	}
+	if (!config.password_file.empty()) {
+		std::ifstream in(config.password_file);
+		if (!in) {
+			error = "mqtt.password_file '" + config.password_file + "': cannot be read";
+			return false;
+		}
+		std::getline(in, config.password);
+	}
+	if (!config.password.empty() && config.username.empty()) {
+		error = "mqtt.password given without mqtt.username";
+		return false;
+	}
+	for (const auto &[key, path] : { std::pair<const char *, const std::string &>{ "tls_ca_file", config.tls_ca_file },
+					{ "tls_cert_file", config.tls_cert_file },
+					{ "tls_key_file", config.tls_key_file } }) {
+		if (!path.empty() && !readable(path)) {
+			error = std::string("mqtt.") + key + " '" + path + "': cannot be read";
+			return false;
+		}
+	}
+	for (const auto &[key, path, marker] :
+	     { std::tuple<const char *, const std::string &, const char *>{ "tls_ca_file", config.tls_ca_file, "CERTIFICATE-----" },
+	       { "tls_cert_file", config.tls_cert_file, "CERTIFICATE-----" },
+	       { "tls_key_file", config.tls_key_file, "PRIVATE KEY-----" } }) {
+		if (!path.empty() && !has_pem(path, marker)) {
+			error = std::string("mqtt.") + key + " '" + path + "': no PEM '-----BEGIN ..." +
+				marker + "' line (libmosquitto reads PEM files only)";
+			return false;
+		}
+	}
+	if (config.tls_cert_file.empty() != config.tls_key_file.empty()) {
+		error = "mqtt.tls_cert_file and mqtt.tls_key_file: give both or neither";
+		return false;
+	}
+	if (!config.tls_cert_file.empty() && config.tls_ca_file.empty()) {
+		error = "mqtt.tls_cert_file needs mqtt.tls_ca_file (TLS is on only with a CA)";
+		return false;
+	}
+	return true;
+}
+
 bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 {
 	if (mosq_) {
@@ -70,68 +160,8 @@ bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 		return false;
 	}
 	config_ = config;
-	if (config_.device_id.empty())
-		config_.device_id = host_name();
-	if (!valid_topic_level(config_.device_id)) {
-		error = "mqtt.device_id '" + config_.device_id +
-			"': must be one topic level (no '/', '+', '#')";
+	if (!check(config_, error))
 		return false;
-	}
-	if (!valid_subtopic(config_.topic_prefix)) {
-		error = "mqtt.topic_prefix '" + config_.topic_prefix +
-			"': must be a topic without wildcards or a leading/trailing '/'";
-		return false;
-	}
-	if (config_.host.empty()) {
-		error = "mqtt.host: empty";
-		return false;
-	}
-	if (config_.port < 1 || config_.port > 65535) {
-		error = "mqtt.port " + std::to_string(config_.port) + ": not in 1..65535";
-		return false;
-	}
-	// libmosquitto refuses keepalives under 5 s.
-	if (config_.keepalive_s < 5 || config_.keepalive_s > 65535) {
-		error = "mqtt.keepalive_s " + std::to_string(config_.keepalive_s) + ": not in 5..65535";
-		return false;
-	}
-	if (config_.buffer_events < 1 || config_.buffer_events > 1000000) {
-		error = "mqtt.buffer_events " + std::to_string(config_.buffer_events) +
-			": not in 1..1000000";
-		return false;
-	}
-	if (!(config_.reconnect_min_s > 0.0) || config_.reconnect_max_s < config_.reconnect_min_s) {
-		error = "mqtt.reconnect_min_s/reconnect_max_s: need 0 < min <= max";
-		return false;
-	}
-	if (!config_.password_file.empty()) {
-		std::ifstream in(config_.password_file);
-		if (!in) {
-			error = "mqtt.password_file '" + config_.password_file + "': cannot be read";
-			return false;
-		}
-		std::getline(in, config_.password);
-	}
-	if (!config_.password.empty() && config_.username.empty()) {
-		error = "mqtt.password given without mqtt.username";
-		return false;
-	}
-	for (const auto &[key, path] : { std::pair<const char *, const std::string &>{ "tls_ca_file", config_.tls_ca_file },
-					{ "tls_cert_file", config_.tls_cert_file },
-					{ "tls_key_file", config_.tls_key_file } }) {
-		if (!path.empty() && !readable(path)) {
-			error = std::string("mqtt.") + key + " '" + path + "': cannot be read";
-			return false;
-		}
-	}
-	if (config_.tls_cert_file.empty() != config_.tls_key_file.empty()) {
-		error = "mqtt.tls_cert_file and mqtt.tls_key_file: give both or neither";
-		return false;
-	}
-	if (!config_.tls_cert_file.empty() && config_.tls_ca_file.empty()) {
-		error = "mqtt.tls_cert_file needs mqtt.tls_ca_file (TLS is on only with a CA)";
-		return false;
-	}
 
 	topic_base_ = config_.topic_prefix + "/" + config_.device_id;
 	status_topic_ = topic_base_ + "/status";
@@ -148,6 +178,7 @@ bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 	mosquitto_connect_callback_set(mosq_, &MqttPublisher::on_connect);
 	mosquitto_disconnect_callback_set(mosq_, &MqttPublisher::on_disconnect);
 	mosquitto_publish_callback_set(mosq_, &MqttPublisher::on_publish);
+	mosquitto_log_callback_set(mosq_, &MqttPublisher::on_log);
 	const std::string will = "{\"state\":\"offline\",\"reason\":\"connection lost\"}";
 	int rc = mosquitto_will_set(mosq_, status_topic_.c_str(), static_cast<int>(will.size()),
 				    will.data(), 1, true);
@@ -236,18 +267,43 @@ bool MqttPublisher::wait_all_acknowledged(int timeout_ms)
 bool MqttPublisher::try_connect()
 {
 	// The first connect sets host and port; later ones reuse them.
+	library_error_[0] = '\0';
+	answered_ = false;
 	const int rc = socket_open_ ? mosquitto_reconnect(mosq_)
 				    : mosquitto_connect(mosq_, config_.host.c_str(), config_.port,
 							config_.keepalive_s);
 	if (rc != MOSQ_ERR_SUCCESS) {
-		std::lock_guard lock(mutex_);
-		++stats_.connect_failures;
-		GAZED_LOG_DEBUG("mqtt: connect to %s:%d failed: %s", config_.host.c_str(), config_.port,
-				rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc));
+		connect_failed("cannot connect",
+			       rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc));
 		return false;
 	}
 	socket_open_ = true;
 	return true;
+}
+
+void MqttPublisher::connect_failed(const char *what, const char *reason)
+{
+	// libmosquitto's messages end in a full stop; one goes before the detail.
+	int reason_len = static_cast<int>(std::strlen(reason));
+	if (reason_len > 0 && reason[reason_len - 1] == '.')
+		--reason_len;
+	char line[sizeof(reported_)];
+	std::snprintf(line, sizeof(line), "%s: %.*s%s%s", what, reason_len, reason,
+		      library_error_[0] ? ": " : "", library_error_);
+	std::size_t buffered;
+	{
+		std::lock_guard lock(mutex_);
+		++stats_.connect_failures;
+		std::memcpy(stats_.last_error, line, sizeof(line));
+		buffered = static_cast<std::size_t>(tail_ - head_);
+	}
+	if (std::strcmp(line, reported_) == 0) {
+		GAZED_LOG_DEBUG("mqtt: %s:%d %s", config_.host.c_str(), config_.port, line);
+		return;
+	}
+	std::memcpy(reported_, line, sizeof(line));
+	GAZED_LOG_WARN("mqtt: %s:%d %s; retrying, backoff up to %g s; %zu events buffered",
+		       config_.host.c_str(), config_.port, line, config_.reconnect_max_s, buffered);
 }
 
 void MqttPublisher::on_disconnected()
@@ -343,6 +399,10 @@ void MqttPublisher::run()
 				GAZED_LOG_WARN("mqtt: connection to %s:%d lost (%s); %zu events buffered",
 					       config_.host.c_str(), config_.port, mosquitto_strerror(rc),
 					       stats().buffered);
+			else if (!answered_)
+				// Closed before a CONNACK: a TLS handshake that failed
+				// (TLS 1.3 refuses a missing client certificate here).
+				connect_failed("cannot connect", mosquitto_strerror(rc));
 			was_up = false;
 			on_disconnected();
 			need_connect = true;
@@ -372,16 +432,16 @@ void MqttPublisher::run()
 void MqttPublisher::on_connect(struct mosquitto *, void *self_ptr, int rc)
 {
 	auto *self = static_cast<MqttPublisher *>(self_ptr);
+	self->answered_ = true;
 	if (rc != 0) {
-		GAZED_LOG_WARN("mqtt: broker %s:%d refused the connection: %s", self->config_.host.c_str(),
-			       self->config_.port, mosquitto_connack_string(rc));
-		std::lock_guard lock(self->mutex_);
-		++self->stats_.connect_failures;
+		self->connect_failed("refused the connection", mosquitto_connack_string(rc));
 		return;
 	}
+	self->reported_[0] = '\0';
 	{
 		std::lock_guard lock(self->mutex_);
 		++self->stats_.connects;
+		self->stats_.last_error[0] = '\0';
 		GAZED_LOG_INFO("mqtt: connected to %s:%d (%llu events buffered)", self->config_.host.c_str(),
 			       self->config_.port,
 			       static_cast<unsigned long long>(self->tail_ - self->head_));
@@ -393,6 +453,18 @@ void MqttPublisher::on_connect(struct mosquitto *, void *self_ptr, int rc)
 void MqttPublisher::on_disconnect(struct mosquitto *, void *self_ptr, int)
 {
 	static_cast<MqttPublisher *>(self_ptr)->session_up_ = false;
+}
+
+void MqttPublisher::on_log(struct mosquitto *, void *self_ptr, int level, const char *line)
+{
+	// Kept for the next failure's message: libmosquitto's and OpenSSL's
+	// reasons for a TLS error, in the order given.
+	if (level == MOSQ_LOG_ERR && line) {
+		auto *self = static_cast<MqttPublisher *>(self_ptr);
+		const std::size_t used = std::strlen(self->library_error_);
+		std::snprintf(self->library_error_ + used, sizeof(self->library_error_) - used, "%s%s",
+			      used ? "; " : "", line);
+	}
 }
 
 void MqttPublisher::on_publish(struct mosquitto *, void *self_ptr, int mid)

@@ -55,6 +55,9 @@ struct MqttStats {
 	std::uint64_t connect_failures = 0;
 	bool connected = false;
 	std::size_t buffered = 0;           // not yet acknowledged
+	// Why the last attempt failed ("" after a connection): the socket's or
+	// the broker's answer, with libmosquitto's own TLS error where it gave one.
+	char last_error[384] = {};
 };
 
 class MqttPublisher {
@@ -68,9 +71,12 @@ public:
 	MqttPublisher(const MqttPublisher &) = delete;
 	MqttPublisher &operator=(const MqttPublisher &) = delete;
 
-	// Checks the config (TLS files readable, password file, ranges), creates
-	// the client and starts its thread. A broker that is not reachable is
-	// not an error: the thread keeps trying with backoff.
+	// What start() checks first, for `gazed --check-config` too: ranges,
+	// topic levels, the password file (read into password) and the TLS
+	// files (readable, PEM of their kind). Fills device_id's default.
+	static bool check(MqttConfig &config, std::string &error);
+	// check(), then creates the client and starts its thread. A broker that
+	// is not reachable is not an error: the thread keeps trying with backoff.
 	bool start(const MqttConfig &config, std::string &error);
 	// Publishes the retained "offline" status, waits up to timeout_ms for
 	// buffered events to be acknowledged, disconnects and joins.
@@ -100,6 +106,9 @@ private:
 
 	void run();
 	bool try_connect();
+	// Logs a failed attempt: a warning when the reason is new, so a wrong
+	// password or certificate is said once, not at every retry.
+	void connect_failed(const char *what, const char *reason);
 	void on_disconnected();
 	void send_pending();
 	void publish_status(bool online);
@@ -107,6 +116,7 @@ private:
 	static void on_connect(struct mosquitto *mosq, void *self, int rc);
 	static void on_disconnect(struct mosquitto *mosq, void *self, int rc);
 	static void on_publish(struct mosquitto *mosq, void *self, int mid);
+	static void on_log(struct mosquitto *mosq, void *self, int level, const char *line);
 
 	MqttConfig config_;
 	std::string topic_base_;
@@ -125,6 +135,9 @@ private:
 	std::atomic<bool> stop_{ false };
 	std::atomic<bool> session_up_{ false };   // CONNACK received
 	bool socket_open_ = false;                // connected once: reconnect reuses host/port (thread only)
+	bool answered_ = false;                   // a CONNACK came on this connection (thread only)
+	char library_error_[256] = {};            // libmosquitto's error lines of this attempt (thread only)
+	char reported_[384] = {};                 // the last failure logged as a warning (thread only)
 	int status_mid_ = -1;
 	std::atomic<bool> status_acked_{ false };
 	std::thread thread_;

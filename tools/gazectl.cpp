@@ -151,6 +151,7 @@ void print_status(const nlohmann::json &s)
 	const auto &hid = s.value("hid", nlohmann::json::object());
 	const auto &gpio = s.value("gpio", nlohmann::json::object());
 	const auto &rec = s.value("recording", nlohmann::json::object());
+	const auto &mqtt = s.value("mqtt", nlohmann::json::object());
 	const auto &set = s.value("settings", nlohmann::json::object());
 	std::printf("gazed       up %s s, profile %s, camera %s%s\n", number(s["uptime_s"], 1).c_str(),
 		    text_of(s["profile"]).c_str(), text_of(s["camera"]).c_str(),
@@ -197,6 +198,17 @@ void print_status(const nlohmann::json &s)
 	std::printf("gpio        %s: %s pulses, %s suppressed, %s button presses\n",
 		    gpio.value("active", false) ? "on" : "off", text_of(gpio["pulses"]).c_str(),
 		    text_of(gpio["suppressed"]).c_str(), text_of(gpio["button_presses"]).c_str());
+	if (mqtt.value("enabled", false))
+		std::printf("mqtt        %s: %s queued, %s acknowledged, %s buffered, %s dropped, "
+			    "%s connects, %s failed%s%s\n",
+			    mqtt.value("connected", false) ? "connected" : "not connected",
+			    text_of(mqtt["queued"]).c_str(), text_of(mqtt["acknowledged"]).c_str(),
+			    text_of(mqtt["buffered"]).c_str(), text_of(mqtt["dropped"]).c_str(),
+			    text_of(mqtt["connects"]).c_str(), text_of(mqtt["connect_failures"]).c_str(),
+			    mqtt.value("last_error", std::string()).empty() ? "" : "; last: ",
+			    mqtt.value("last_error", std::string()).c_str());
+	else
+		std::printf("mqtt        off\n");
 	if (rec.value("active", false))
 		std::printf("recording   %s: %s frames, %s s left (camera images)\n",
 			    text_of(rec["path"]).c_str(), text_of(rec["frames"]).c_str(),

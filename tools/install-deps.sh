@@ -16,8 +16,9 @@ packages=(
   # (libcamera-ipa: the IPA modules libcamera's vimc and Raspberry Pi
   # pipelines load; without it they list no camera)
   libcamera-dev libcamera-ipa libgpiod-dev gpiod libhidapi-dev libmosquitto-dev
-  # tests and benchmarks (mosquitto: the real broker the mqtt tests start)
-  mosquitto mosquitto-clients
+  # tests and benchmarks (mosquitto: the real broker the mqtt tests start;
+  # openssl: the TLS tests make their certificates with it)
+  mosquitto mosquitto-clients openssl
   libgtest-dev libgmock-dev googletest libbenchmark-dev nlohmann-json3-dev
   # the real face photo the bundled replay is made from
   python-matplotlib-data

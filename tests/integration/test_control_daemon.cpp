@@ -205,10 +205,12 @@ TEST_F(ControlDaemon, StatusFieldsArePresentAndFramesIncrease)
 	EXPECT_FALSE(b["hid"]["active"].get<bool>());
 	EXPECT_EQ(b["hid"]["reports_dropped"].get<std::uint64_t>(), 0u);
 	EXPECT_EQ(b["gpio"]["pulses"].get<std::uint64_t>(), 0u);
+	EXPECT_FALSE(b["mqtt"]["enabled"].get<bool>());
 	// The human-readable form.
 	const CommandResult text = ctl("status");
 	EXPECT_EQ(text.exit_code, 0) << text.err;
-	for (const char *word : { "frames", "fps", "latency", "tracking", "calibration", "hid", "profile default" })
+	for (const char *word : { "frames", "fps", "latency", "tracking", "calibration", "hid", "mqtt        off",
+				  "profile default" })
 		EXPECT_NE(text.out.find(word), std::string::npos) << word << " in\n" << text.out;
 }
 

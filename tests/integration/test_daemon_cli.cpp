@@ -287,4 +287,14 @@ TEST_F(DaemonCli, HelpListsEveryConfigSectionAndCheckConfigChecks)
 	EXPECT_EQ(r.exit_code, 3);
 	EXPECT_NE(r.err.find(dir_ + "/range.toml:2: key 'attention.min_look_ms'"), std::string::npos)
 		<< r.err;
+#if GAZED_WITH_MQTT
+	// The [mqtt] files are checked too: a CA file that is no certificate.
+	write_text(dir_ + "/ca.pem", "-----BEGIN PRIVATE KEY-----\n");
+	write_text(dir_ + "/mqtt.toml", "[mqtt]\nenabled = true\ntls_ca_file = \"" + dir_ + "/ca.pem\"\n");
+	r = run_command(kGazed + " --config " + dir_ + "/mqtt.toml --check-config");
+	EXPECT_EQ(r.exit_code, 3) << r.err;
+	EXPECT_NE(r.err.find(dir_ + "/mqtt.toml: mqtt.tls_ca_file '" + dir_ + "/ca.pem': no PEM"),
+		  std::string::npos)
+		<< r.err;
+#endif
 }

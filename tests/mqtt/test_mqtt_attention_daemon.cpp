@@ -23,6 +23,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/support/attention_scenario.h"
+#include "tests/support/control_client.h"
 #include "tests/support/mosquitto_broker.h"
 #include "tests/support/mqtt_subscriber.h"
 
@@ -97,7 +98,8 @@ protected:
 		const std::string mqtt = "[mqtt]\nenabled = true\nhost = \"127.0.0.1\"\nport = " +
 					 std::to_string(broker_.port()) + "\ndevice_id = \"" + device +
 					 "\"\nkeepalive_s = 5\nbuffer_events = " + std::to_string(buffer) +
-					 "\nreconnect_min_s = 0.1\nreconnect_max_s = 0.4\n";
+					 "\nreconnect_min_s = 0.1\nreconnect_max_s = 0.4\n"
+					 "[control]\nsocket = \"" + control_path(device) + "\"\n";
 		events_ = dir_ + "/" + device + ".events.jsonl";
 		write_attention_config(dir_ + "/" + device + ".toml", a, head_screen(truth_), events_, mqtt);
 		log_ = dir_ + "/" + device + ".log";
@@ -110,6 +112,14 @@ protected:
 			::_exit(127);
 		}
 		return pid;
+	}
+	std::string control_path(const std::string &device) const { return dir_ + "/" + device + ".sock"; }
+	// The "mqtt" object of gazed's `status` reply.
+	std::string mqtt_status(const std::string &device) const
+	{
+		const std::string reply = control_exchange(control_path(device), "status\n");
+		const std::size_t at = reply.find("\"mqtt\":{");
+		return at == std::string::npos ? reply : reply.substr(at, reply.find('}', at) - at + 1);
 	}
 	static int wait_exit(pid_t pid)
 	{
@@ -175,10 +185,17 @@ TEST_F(MqttAttentionDaemon, BrokerRestartMidStreamLosesNoEventWithinTheBound)
 	ASSERT_TRUE(wait_until([&] { return sub->has(base + "start", "attention_start"); }, 30s))
 		<< "no start event; see " << log_;
 	const std::size_t before = sub->messages().size();
+	const std::string status_up = mqtt_status("kiosk-restart");
+	EXPECT_NE(status_up.find("\"enabled\":true,\"connected\":true"), std::string::npos) << status_up;
 	broker_.stop();
 	const int written_at_stop = file_lines(events_);
 	std::this_thread::sleep_for(4s);
 	const int written_while_away = file_lines(events_) - written_at_stop;
+	// `gazectl status` shows the broker away and why.
+	const std::string status_away = mqtt_status("kiosk-restart");
+	EXPECT_NE(status_away.find("\"connected\":false"), std::string::npos) << status_away;
+	EXPECT_NE(status_away.find("\"last_error\":\"cannot connect: Connection refused\""), std::string::npos)
+		<< status_away;
 	ASSERT_TRUE(broker_.start(dir_));
 	ASSERT_EQ(wait_exit(gazed), 0) << "see " << log_;
 	const std::vector<Expected> expected = expected_events(events_, "gazed/kiosk-restart");
@@ -203,9 +220,11 @@ TEST_F(MqttAttentionDaemon, BrokerRestartMidStreamLosesNoEventWithinTheBound)
 	EXPECT_NE(summary.find(" 0 dropped"), std::string::npos) << summary;
 	EXPECT_GT(written_while_away, 0) << "no event happened while the broker was away";
 	std::printf("mqtt restart: %zu events (%zu messages received before the stop, %d events while the "
-		    "broker was away), %d received, %zu distinct, %zu lost, %d repeats\ngazed: %s\n",
+		    "broker was away), %d received, %zu distinct, %zu lost, %d repeats\ngazed: %s\n"
+		    "status while the broker was away: %s\n",
 		    expected.size(), before, written_while_away, received, got.size(),
-		    expected.size() - got.size(), received - int(got.size()), summary.c_str());
+		    expected.size() - got.size(), received - int(got.size()), summary.c_str(),
+		    status_away.c_str());
 }
 
 TEST_F(MqttAttentionDaemon, BeyondTheBoundDropsAreCounted)

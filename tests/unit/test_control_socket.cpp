@@ -270,12 +270,20 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	RunSummary summary;
 	HidOutput hid;
 	GpioOutputs gpio;
+	MqttStatus mqtt;
+	mqtt.enabled = true;
+	mqtt.queued = 12;
+	mqtt.acknowledged = 4;
+	mqtt.buffered = 8;
+	mqtt.connect_failures = 3;
+	std::snprintf(mqtt.last_error, sizeof(mqtt.last_error), "cannot connect: Connection refused");
 	std::uint64_t allocations = 0;
 	const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(1300);
 	while (std::chrono::steady_clock::now() < end || answered < 5) {
 		{
 			gazed::test::AllocationScope scope;
 			session.poll();
+			session.set_mqtt(mqtt);
 			session.after_frame(frame, result, 1.5, summary, hid, gpio, 0);
 			allocations += scope.count();
 		}
@@ -292,6 +300,11 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	EXPECT_GT(status["fps"].get<double>(), 10.0);
 	EXPECT_NEAR(status["latency_ms"]["process_mean"].get<double>(), 1.5, 1e-6);
 	EXPECT_EQ(status["tracking"]["state"].get<std::string>(), "tracked");
+	EXPECT_TRUE(status["mqtt"]["enabled"].get<bool>());
+	EXPECT_FALSE(status["mqtt"]["connected"].get<bool>());
+	EXPECT_EQ(status["mqtt"]["buffered"].get<std::uint64_t>(), 8u);
+	EXPECT_EQ(status["mqtt"]["connect_failures"].get<std::uint64_t>(), 3u);
+	EXPECT_EQ(status["mqtt"]["last_error"].get<std::string>(), "cannot connect: Connection refused");
 	session.close();
 	EXPECT_FALSE(std::filesystem::exists(config_.socket));
 }

@@ -1,0 +1,315 @@
+// MqttPublisher against a real mosquitto that takes TLS only, with a client
+// certificate and a password (a CA, the broker's and the client's
+// certificates made with the openssl command for each test): events arrive
+// over it byte for byte; a wrong password, a broker certificate the CA file
+// does not vouch for and a missing client certificate are refused, said in
+// one warning that names the reason, and lose nothing: the events wait, and
+// arrive once the cause is fixed.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "daemon/log.h"
+#include "daemon/mqtt_publisher.h"
+#include "tests/support/mosquitto_broker.h"
+#include "tests/support/mqtt_subscriber.h"
+#include "tests/support/run_command.h"
+
+namespace gazed {
+namespace {
+
+using namespace std::chrono_literals;
+
+// stderr (where gazed logs) into a file while it lives.
+class StderrCapture {
+public:
+	explicit StderrCapture(const std::string &path) : path_(path)
+	{
+		std::fflush(stderr);
+		saved_ = ::dup(2);
+		const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+		::dup2(fd, 2);
+		::close(fd);
+	}
+	~StderrCapture()
+	{
+		std::fflush(stderr);
+		::dup2(saved_, 2);
+		::close(saved_);
+	}
+	std::string text() const
+	{
+		std::fflush(stderr);
+		return test::read_file(path_);
+	}
+
+private:
+	std::string path_;
+	int saved_ = -1;
+};
+
+int count_lines_with(const std::string &text, const std::string &a, const std::string &b)
+{
+	int n = 0;
+	std::size_t start = 0;
+	while (start < text.size()) {
+		std::size_t end = text.find('\n', start);
+		if (end == std::string::npos)
+			end = text.size();
+		const std::string line = text.substr(start, end - start);
+		n += line.find(a) != std::string::npos && line.find(b) != std::string::npos;
+		start = end + 1;
+	}
+	return n;
+}
+
+std::string event(int seq)
+{
+	char payload[96];
+	std::snprintf(payload, sizeof(payload), "{\"seq\":%d,\"type\":\"attention_end\",\"dwell_ms\":%d}",
+		      seq, seq * 100);
+	return payload;
+}
+
+class MqttTlsTest : public ::testing::Test {
+protected:
+	void SetUp() override
+	{
+		if (test::MosquittoBroker::binary().empty())
+			GTEST_SKIP() << "mosquitto is not installed (apt-get install mosquitto)";
+		if (test::run_command("(command -v openssl && command -v mosquitto_passwd)").exit_code != 0)
+			GTEST_SKIP() << "openssl or mosquitto_passwd is not installed "
+					"(apt-get install openssl mosquitto)";
+		daemon::set_log_level(getenv("GAZED_TEST_DEBUG") ? daemon::LogLevel::Debug
+								 : daemon::LogLevel::Warning);
+		dir_ = test::make_temp_dir();
+		// EC keys: quick to make. The broker's certificate names the
+		// address the publisher connects to, as TLS checks it.
+		const std::string make =
+			"(set -e; cd " + dir_ +
+			"; key='-newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes'"
+			"; openssl req -x509 $key -keyout ca.key -out ca.pem -days 2 -subj /CN=gazed-test-ca"
+			"; openssl req -x509 $key -keyout other-ca.key -out other-ca.pem -days 2"
+			" -subj /CN=gazed-other-ca"
+			"; openssl req $key -keyout server.key -out server.csr -subj /CN=127.0.0.1"
+			"; printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > server.ext"
+			"; openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial"
+			" -out server.pem -days 2 -extfile server.ext"
+			"; openssl req $key -keyout client.key -out client.csr -subj /CN=kiosk-tls"
+			"; openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial"
+			" -out client.pem -days 2"
+			"; mosquitto_passwd -b -c passwd kiosk right-password"
+			"; printf 'right-password\\n' > password; chmod 600 password)";
+		const test::CommandResult made = test::run_command(make);
+		ASSERT_EQ(made.exit_code, 0) << made.err;
+		security_.ca_file = dir_ + "/ca.pem";
+		security_.cert_file = dir_ + "/server.pem";
+		security_.key_file = dir_ + "/server.key";
+		security_.require_certificate = true;
+		security_.password_file = dir_ + "/passwd";
+		ASSERT_TRUE(broker_.start(dir_, &security_))
+			<< "mosquitto did not start; log: " << test::read_file(dir_ + "/mosquitto.log");
+	}
+	void TearDown() override
+	{
+		broker_.stop();
+		if (!dir_.empty())
+			std::system(("rm -rf " + dir_).c_str());
+	}
+
+	// The publisher's side: every credential right.
+	daemon::MqttConfig config(const std::string &device) const
+	{
+		daemon::MqttConfig c;
+		c.enabled = true;
+		c.host = "127.0.0.1";
+		c.port = broker_.secure_port();
+		c.device_id = device;
+		c.keepalive_s = 5;
+		c.reconnect_min_s = 0.1;
+		c.reconnect_max_s = 0.4;
+		c.username = "kiosk";
+		c.password_file = dir_ + "/password";
+		c.tls_ca_file = dir_ + "/ca.pem";
+		c.tls_cert_file = dir_ + "/client.pem";
+		c.tls_key_file = dir_ + "/client.key";
+		return c;
+	}
+
+	// Publishes n events while the broker refuses, checks they wait.
+	void publish_while_refused(daemon::MqttPublisher &publisher, int n)
+	{
+		ASSERT_TRUE(test::wait_until([&] { return publisher.stats().connect_failures >= 3; }, 10s))
+			<< "connect failures: " << publisher.stats().connect_failures;
+		for (int i = 0; i < n; ++i)
+			ASSERT_TRUE(publisher.publish("event/attention", event(i)));
+		const daemon::MqttStats stats = publisher.stats();
+		EXPECT_FALSE(stats.connected);
+		EXPECT_EQ(stats.connects, 0u);
+		EXPECT_EQ(stats.buffered, std::size_t(n));
+		EXPECT_EQ(stats.dropped, 0u);
+	}
+
+	std::string dir_;
+	test::BrokerSecurity security_;
+	test::MosquittoBroker broker_;
+};
+
+TEST_F(MqttTlsTest, EventsArriveOverTlsWithACertificateAndAPassword)
+{
+	test::MqttSubscriber sub(broker_.port(), "test-sub-tls", false);
+	ASSERT_TRUE(sub.start());
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(config("kiosk-tls"), error)) << error;
+	ASSERT_TRUE(test::wait_until([&] { return sub.has("gazed/kiosk-tls/status", "\"online\""); }, 10s))
+		<< "last error: " << publisher.stats().last_error;
+	constexpr int kEvents = 20;
+	for (int i = 0; i < kEvents; ++i)
+		ASSERT_TRUE(publisher.publish("event/attention", event(i)));
+	ASSERT_TRUE(publisher.wait_all_acknowledged(5000));
+	ASSERT_TRUE(test::wait_until(
+		[&] { return sub.seqs("gazed/kiosk-tls/event/attention").size() >= kEvents; }, 5s));
+	std::vector<std::string> payloads;
+	for (const test::MqttMessage &m : sub.messages())
+		if (m.topic == "gazed/kiosk-tls/event/attention")
+			payloads.push_back(m.payload);
+	ASSERT_EQ(payloads.size(), std::size_t(kEvents));
+	for (int i = 0; i < kEvents; ++i)
+		EXPECT_EQ(payloads[i], event(i));
+	const daemon::MqttStats stats = publisher.stats();
+	EXPECT_EQ(stats.connects, 1u);
+	EXPECT_EQ(stats.connect_failures, 0u);
+	EXPECT_STREQ(stats.last_error, "");
+	// The broker saw the client as TLS with its certificate, not anonymous.
+	const std::string log = test::read_file(dir_ + "/mosquitto.log");
+	EXPECT_NE(log.find("u'kiosk'"), std::string::npos) << log;
+}
+
+TEST_F(MqttTlsTest, AWrongPasswordIsRefusedSaidOnceAndLosesNothing)
+{
+	std::ofstream(dir_ + "/password") << "wrong-password\n";
+	test::MqttSubscriber sub(broker_.port(), "test-sub-auth", true);
+	ASSERT_TRUE(sub.start());
+	StderrCapture log(dir_ + "/gazed.log");
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(config("kiosk-auth"), error)) << error;
+	constexpr int kEvents = 10;
+	publish_while_refused(publisher, kEvents);
+	EXPECT_NE(std::string(publisher.stats().last_error).find("not authorised"), std::string::npos)
+		<< publisher.stats().last_error;
+	const std::string port = std::to_string(broker_.secure_port());
+	EXPECT_EQ(count_lines_with(log.text(), "127.0.0.1:" + port + " refused the connection",
+				   "not authorised"),
+		  1)
+		<< log.text();
+
+	// The broker's operator adds the password the device has; after the
+	// broker's restart every event waiting arrives.
+	ASSERT_EQ(test::run_command("mosquitto_passwd -b " + dir_ + "/passwd kiosk wrong-password")
+			  .exit_code,
+		  0);
+	broker_.stop();
+	ASSERT_TRUE(broker_.start(dir_));
+	ASSERT_TRUE(publisher.wait_all_acknowledged(15000))
+		<< "buffered " << publisher.stats().buffered << ", last error "
+		<< publisher.stats().last_error;
+	ASSERT_TRUE(test::wait_until(
+		[&] { return sub.seqs("gazed/kiosk-auth/event/attention").size() >= kEvents; }, 10s));
+	const std::vector<int> got = sub.seqs("gazed/kiosk-auth/event/attention");
+	for (int i = 0; i < kEvents; ++i)
+		EXPECT_NE(std::find(got.begin(), got.end(), i), got.end()) << "event " << i << " lost";
+	EXPECT_EQ(publisher.stats().dropped, 0u);
+	EXPECT_STREQ(publisher.stats().last_error, "");
+	EXPECT_EQ(count_lines_with(log.text(), "refused the connection", "not authorised"), 1)
+		<< log.text();
+	std::printf("gazed's log:\n%s", log.text().c_str());
+}
+
+TEST_F(MqttTlsTest, ABrokerCertificateTheCaDoesNotSignIsRefused)
+{
+	StderrCapture log(dir_ + "/gazed.log");
+	daemon::MqttConfig c = config("kiosk-ca");
+	c.tls_ca_file = dir_ + "/other-ca.pem";
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(c, error)) << error;
+	publish_while_refused(publisher, 5);
+	const std::string why = publisher.stats().last_error;
+	EXPECT_NE(why.find("certificate verify failed"), std::string::npos) << why;
+	EXPECT_EQ(count_lines_with(log.text(), "cannot connect", "certificate verify failed"), 1)
+		<< log.text();
+	std::printf("gazed's log:\n%s", log.text().c_str());
+}
+
+TEST_F(MqttTlsTest, NoClientCertificateIsRefused)
+{
+	StderrCapture log(dir_ + "/gazed.log");
+	daemon::MqttConfig c = config("kiosk-nocert");
+	c.tls_cert_file.clear();
+	c.tls_key_file.clear();
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(c, error)) << error;
+	publish_while_refused(publisher, 5);
+	const std::string why = publisher.stats().last_error;
+	// TLS 1.3: the broker's alert comes after the handshake, as the
+	// connection's first read.
+	EXPECT_NE(why.find("certificate required"), std::string::npos) << why;
+	EXPECT_EQ(count_lines_with(log.text(), "cannot connect", "certificate required"), 1)
+		<< log.text();
+	std::printf("gazed's log:\n%s", log.text().c_str());
+}
+
+TEST_F(MqttTlsTest, ATruncatedCaFileIsSaidAtTheFirstAttempt)
+{
+	// Half of the CA's PEM: it has the BEGIN line start() looks for, but
+	// OpenSSL cannot load it.
+	const std::string pem = test::read_file(dir_ + "/ca.pem");
+	std::ofstream(dir_ + "/truncated.pem") << pem.substr(0, pem.size() / 2);
+	StderrCapture log(dir_ + "/gazed.log");
+	daemon::MqttConfig c = config("kiosk-truncated");
+	c.tls_ca_file = dir_ + "/truncated.pem";
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(c, error)) << error;
+	publish_while_refused(publisher, 5);
+	const std::string why = publisher.stats().last_error;
+	EXPECT_NE(why.find("Unable to load CA certificates"), std::string::npos) << why;
+	EXPECT_NE(why.find("truncated.pem"), std::string::npos) << why;
+	EXPECT_EQ(count_lines_with(log.text(), "cannot connect", "truncated.pem"), 1) << log.text();
+	std::printf("gazed's log:\n%s", log.text().c_str());
+}
+
+TEST_F(MqttTlsTest, AKeyOrCertificateInTheWrongPlaceIsAConfigError)
+{
+	daemon::MqttPublisher publisher;
+	std::string error;
+	daemon::MqttConfig c = config("kiosk-swap");
+	c.tls_ca_file = dir_ + "/client.key";
+	EXPECT_FALSE(publisher.start(c, error));
+	EXPECT_NE(error.find("mqtt.tls_ca_file '" + dir_ + "/client.key': no PEM"), std::string::npos)
+		<< error;
+	c = config("kiosk-swap");
+	c.tls_key_file = dir_ + "/client.pem";
+	EXPECT_FALSE(publisher.start(c, error));
+	EXPECT_NE(error.find("mqtt.tls_key_file '" + dir_ + "/client.pem': no PEM"), std::string::npos)
+		<< error;
+	c = config("kiosk-swap");
+	c.tls_cert_file = dir_ + "/passwd";
+	EXPECT_FALSE(publisher.start(c, error));
+	EXPECT_NE(error.find("mqtt.tls_cert_file"), std::string::npos) << error;
+	std::printf("%s\n", error.c_str());
+}
+
+} // namespace
+} // namespace gazed
