@@ -158,6 +158,22 @@ protected:
 		EXPECT_EQ(stats.dropped, 0u);
 	}
 
+	// A publisher with c that cannot connect: it keeps the events, its last
+	// error has reason, and gazed's log warned of it once. The last error.
+	std::string expect_refused_once(const daemon::MqttConfig &c, const std::string &reason)
+	{
+		StderrCapture log(dir_ + "/gazed.log");
+		daemon::MqttPublisher publisher;
+		std::string error;
+		EXPECT_TRUE(publisher.start(c, error)) << error;
+		publish_while_refused(publisher, 5);
+		const std::string why = publisher.stats().last_error;
+		EXPECT_NE(why.find(reason), std::string::npos) << why;
+		EXPECT_EQ(count_lines_with(log.text(), "cannot connect", reason), 1) << log.text();
+		std::printf("gazed's log:\n%s", log.text().c_str());
+		return why;
+	}
+
 	std::string dir_;
 	test::BrokerSecurity security_;
 	test::MosquittoBroker broker_;
@@ -237,37 +253,19 @@ TEST_F(MqttTlsTest, AWrongPasswordIsRefusedSaidOnceAndLosesNothing)
 
 TEST_F(MqttTlsTest, ABrokerCertificateTheCaDoesNotSignIsRefused)
 {
-	StderrCapture log(dir_ + "/gazed.log");
 	daemon::MqttConfig c = config("kiosk-ca");
 	c.tls_ca_file = dir_ + "/other-ca.pem";
-	daemon::MqttPublisher publisher;
-	std::string error;
-	ASSERT_TRUE(publisher.start(c, error)) << error;
-	publish_while_refused(publisher, 5);
-	const std::string why = publisher.stats().last_error;
-	EXPECT_NE(why.find("certificate verify failed"), std::string::npos) << why;
-	EXPECT_EQ(count_lines_with(log.text(), "cannot connect", "certificate verify failed"), 1)
-		<< log.text();
-	std::printf("gazed's log:\n%s", log.text().c_str());
+	expect_refused_once(c, "certificate verify failed");
 }
 
 TEST_F(MqttTlsTest, NoClientCertificateIsRefused)
 {
-	StderrCapture log(dir_ + "/gazed.log");
 	daemon::MqttConfig c = config("kiosk-nocert");
 	c.tls_cert_file.clear();
 	c.tls_key_file.clear();
-	daemon::MqttPublisher publisher;
-	std::string error;
-	ASSERT_TRUE(publisher.start(c, error)) << error;
-	publish_while_refused(publisher, 5);
-	const std::string why = publisher.stats().last_error;
 	// TLS 1.3: the broker's alert comes after the handshake, as the
 	// connection's first read.
-	EXPECT_NE(why.find("certificate required"), std::string::npos) << why;
-	EXPECT_EQ(count_lines_with(log.text(), "cannot connect", "certificate required"), 1)
-		<< log.text();
-	std::printf("gazed's log:\n%s", log.text().c_str());
+	expect_refused_once(c, "certificate required");
 }
 
 TEST_F(MqttTlsTest, ATruncatedCaFileIsSaidAtTheFirstAttempt)
@@ -276,18 +274,10 @@ TEST_F(MqttTlsTest, ATruncatedCaFileIsSaidAtTheFirstAttempt)
 	// OpenSSL cannot load it.
 	const std::string pem = test::read_file(dir_ + "/ca.pem");
 	std::ofstream(dir_ + "/truncated.pem") << pem.substr(0, pem.size() / 2);
-	StderrCapture log(dir_ + "/gazed.log");
 	daemon::MqttConfig c = config("kiosk-truncated");
 	c.tls_ca_file = dir_ + "/truncated.pem";
-	daemon::MqttPublisher publisher;
-	std::string error;
-	ASSERT_TRUE(publisher.start(c, error)) << error;
-	publish_while_refused(publisher, 5);
-	const std::string why = publisher.stats().last_error;
-	EXPECT_NE(why.find("Unable to load CA certificates"), std::string::npos) << why;
-	EXPECT_NE(why.find("truncated.pem"), std::string::npos) << why;
-	EXPECT_EQ(count_lines_with(log.text(), "cannot connect", "truncated.pem"), 1) << log.text();
-	std::printf("gazed's log:\n%s", log.text().c_str());
+	const std::string why = expect_refused_once(c, "Unable to load CA certificates");
+	EXPECT_NE(why.find(c.tls_ca_file), std::string::npos) << why;
 }
 
 TEST_F(MqttTlsTest, AKeyOrCertificateInTheWrongPlaceIsAConfigError)
