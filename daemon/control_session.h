@@ -63,7 +63,11 @@ public:
 	// The calibration quality slot of `status` (loop thread).
 	void set_calibration(const CalibrationStatus &calibration) { status_.calibration = calibration; }
 	// The loop's copy of the publisher's counts, taken before after_frame().
-	void set_mqtt(const MqttStatus &mqtt) { status_.mqtt = mqtt; }
+	void set_mqtt(const MqttStats &mqtt)
+	{
+		status_.mqtt_enabled = true;
+		status_.mqtt = mqtt;
+	}
 
 	// Between frames: applies a queued command, if any.
 	void poll()

@@ -320,11 +320,11 @@ std::string format_status_reply(const ControlStatus &s, std::int64_t now_ns)
 	o.key("mqtt");
 	{
 		JsonObject m(out);
-		m.add("enabled", s.mqtt.enabled);
+		m.add("enabled", s.mqtt_enabled);
 		m.add("connected", s.mqtt.connected);
 		m.add("queued", s.mqtt.queued);
 		m.add("acknowledged", s.mqtt.acknowledged);
-		m.add("buffered", s.mqtt.buffered);
+		m.add("buffered", std::uint64_t(s.mqtt.buffered));
 		m.add("dropped", s.mqtt.dropped);
 		m.add("connects", s.mqtt.connects);
 		m.add("connect_failures", s.mqtt.connect_failures);

@@ -19,6 +19,7 @@
 
 #include "algo/frame_result.h"
 #include "daemon/control_config.h"
+#include "daemon/mqtt_publisher.h"
 
 namespace gazed::daemon {
 
@@ -49,20 +50,6 @@ struct CalibrationStatus {
 	double residual_deg = -1.0;   // < 0: not measured
 	double residual_px = -1.0;
 	bool head_compensated = false; // the fit carries a head sweep's compensation
-};
-
-// The [mqtt] publisher's counts (daemon/mqtt_publisher.h), as the loop
-// last copied them.
-struct MqttStatus {
-	bool enabled = false;
-	bool connected = false;
-	std::uint64_t queued = 0;
-	std::uint64_t acknowledged = 0;
-	std::uint64_t dropped = 0;
-	std::uint64_t buffered = 0;
-	std::uint64_t connects = 0;
-	std::uint64_t connect_failures = 0;
-	char last_error[384] = "";
 };
 
 // What `status` reports; fixed size so the loop copies it without allocating.
@@ -112,7 +99,8 @@ struct ControlStatus {
 	std::uint64_t gpio_pulses = 0;
 	std::uint64_t gpio_suppressed = 0;
 	std::uint64_t gpio_button_presses = 0;
-	MqttStatus mqtt;
+	bool mqtt_enabled = false;            // the loop copies the publisher's counts
+	MqttStats mqtt;
 	// A `record` in progress and the last one finished.
 	bool recording = false;
 	char record_path[256] = "";

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdio>
-#include <cstring>
 #include <filesystem>
 #include <memory>
 #include <vector>
@@ -116,24 +115,6 @@ PointerSettings pointer_settings(const Config &config)
 		settings.calibration_file = profile_state_path(config, "calibration");
 	return settings;
 }
-
-#if GAZED_WITH_MQTT
-MqttStatus mqtt_status(const MqttStats &stats)
-{
-	MqttStatus out;
-	out.enabled = true;
-	out.connected = stats.connected;
-	out.queued = stats.queued;
-	out.acknowledged = stats.acknowledged;
-	out.dropped = stats.dropped;
-	out.buffered = stats.buffered;
-	out.connects = stats.connects;
-	out.connect_failures = stats.connect_failures;
-	static_assert(sizeof(out.last_error) == sizeof(stats.last_error));
-	std::memcpy(out.last_error, stats.last_error, sizeof(out.last_error));
-	return out;
-}
-#endif
 
 // The pointer calibration as `gazectl status` shows it: a calibration
 // running or just ended, else the fit in use (loaded or fitted), else none.
@@ -536,7 +517,7 @@ int run_daemon(const Config &initial_config, RunSummary &summary,
 			gpio.update(result, monotonic_ns());
 #if GAZED_WITH_MQTT
 		if (publisher && control.is_open())
-			control.set_mqtt(mqtt_status(publisher->stats()));
+			control.set_mqtt(publisher->stats());
 #endif
 		control.after_frame(frame, result, process_ms, summary, hid, gpio,
 				    camera->skipped_frames());

@@ -270,8 +270,7 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	RunSummary summary;
 	HidOutput hid;
 	GpioOutputs gpio;
-	MqttStatus mqtt;
-	mqtt.enabled = true;
+	MqttStats mqtt;
 	mqtt.queued = 12;
 	mqtt.acknowledged = 4;
 	mqtt.buffered = 8;
