@@ -288,6 +288,7 @@ void MqttPublisher::connect_failed(const char *what, const char *reason)
 	if (reason_len > 0 && reason[reason_len - 1] == '.')
 		--reason_len;
 	char line[sizeof(reported_)];
+	static_assert(sizeof(line) == sizeof(MqttStats::last_error), "copied whole below");
 	std::snprintf(line, sizeof(line), "%s: %.*s%s%s", what, reason_len, reason,
 		      library_error_[0] ? ": " : "", library_error_);
 	std::size_t buffered;

@@ -198,17 +198,18 @@ void print_status(const nlohmann::json &s)
 	std::printf("gpio        %s: %s pulses, %s suppressed, %s button presses\n",
 		    gpio.value("active", false) ? "on" : "off", text_of(gpio["pulses"]).c_str(),
 		    text_of(gpio["suppressed"]).c_str(), text_of(gpio["button_presses"]).c_str());
-	if (mqtt.value("enabled", false))
+	if (mqtt.value("enabled", false)) {
+		const std::string last_error = mqtt.value("last_error", std::string());
 		std::printf("mqtt        %s: %s queued, %s acknowledged, %s buffered, %s dropped, "
 			    "%s connects, %s failed%s%s\n",
 			    mqtt.value("connected", false) ? "connected" : "not connected",
 			    text_of(mqtt["queued"]).c_str(), text_of(mqtt["acknowledged"]).c_str(),
 			    text_of(mqtt["buffered"]).c_str(), text_of(mqtt["dropped"]).c_str(),
 			    text_of(mqtt["connects"]).c_str(), text_of(mqtt["connect_failures"]).c_str(),
-			    mqtt.value("last_error", std::string()).empty() ? "" : "; last: ",
-			    mqtt.value("last_error", std::string()).c_str());
-	else
+			    last_error.empty() ? "" : "; last: ", last_error.c_str());
+	} else {
 		std::printf("mqtt        off\n");
+	}
 	if (rec.value("active", false))
 		std::printf("recording   %s: %s frames, %s s left (camera images)\n",
 			    text_of(rec["path"]).c_str(), text_of(rec["frames"]).c_str(),
