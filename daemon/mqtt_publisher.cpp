@@ -3,6 +3,7 @@
 #include <mosquitto.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -287,8 +288,7 @@ void MqttPublisher::connect_failed(const char *what, const char *reason)
 	int reason_len = static_cast<int>(std::strlen(reason));
 	if (reason_len > 0 && reason[reason_len - 1] == '.')
 		--reason_len;
-	char line[sizeof(reported_)];
-	static_assert(sizeof(line) == sizeof(MqttStats::last_error), "copied whole below");
+	char line[sizeof(MqttStats::last_error)];
 	std::snprintf(line, sizeof(line), "%s: %.*s%s%s", what, reason_len, reason,
 		      library_error_[0] ? ": " : "", library_error_);
 	std::size_t buffered;
@@ -298,11 +298,15 @@ void MqttPublisher::connect_failed(const char *what, const char *reason)
 		std::memcpy(stats_.last_error, line, sizeof(line));
 		buffered = static_cast<std::size_t>(tail_ - head_);
 	}
-	if (std::strcmp(line, reported_) == 0) {
-		GAZED_LOG_DEBUG("mqtt: %s:%d %s", config_.host.c_str(), config_.port, line);
-		return;
-	}
-	std::memcpy(reported_, line, sizeof(line));
+	for (int i = 0; i < reported_n_; ++i)
+		if (std::strcmp(line, reported_[i].data()) == 0) {
+			GAZED_LOG_DEBUG("mqtt: %s:%d %s", config_.host.c_str(), config_.port, line);
+			return;
+		}
+	// The oldest reason goes when the slots are full.
+	std::memcpy(reported_[reported_next_].data(), line, sizeof(line));
+	reported_next_ = (reported_next_ + 1) % kReportedReasons;
+	reported_n_ = std::min(reported_n_ + 1, kReportedReasons);
 	GAZED_LOG_WARN("mqtt: %s:%d %s; retrying, backoff up to %g s; %zu events buffered",
 		       config_.host.c_str(), config_.port, line, config_.reconnect_max_s, buffered);
 }
@@ -438,7 +442,7 @@ void MqttPublisher::on_connect(struct mosquitto *, void *self_ptr, int rc)
 		self->connect_failed("refused the connection", mosquitto_connack_string(rc));
 		return;
 	}
-	self->reported_[0] = '\0';
+	self->reported_n_ = 0;
 	{
 		std::lock_guard lock(self->mutex_);
 		++self->stats_.connects;

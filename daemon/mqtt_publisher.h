@@ -15,6 +15,7 @@
 // for consumers to drop repeats.
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -106,7 +107,7 @@ private:
 
 	void run();
 	bool try_connect();
-	// Logs a failed attempt: a warning when the reason is new, so a wrong
+	// Logs a failed attempt: a warning when the reason is new in this outage, so a wrong
 	// password or certificate is said once, not at every retry.
 	void connect_failed(const char *what, const char *reason);
 	void on_disconnected();
@@ -137,7 +138,12 @@ private:
 	bool socket_open_ = false;                // connected once: reconnect reuses host/port (thread only)
 	bool answered_ = false;                   // a CONNACK came on this connection (thread only)
 	char library_error_[256] = {};            // libmosquitto's error lines of this attempt (thread only)
-	char reported_[384] = {};                 // the last failure logged as a warning (thread only)
+	// The failures warned about since the last connection (thread only):
+	// a TLS 1.3 refusal can alternate between two readings (the alert, or a
+	// bare protocol error), and each is said once, not at every retry.
+	static constexpr int kReportedReasons = 4;
+	std::array<std::array<char, sizeof(MqttStats::last_error)>, kReportedReasons> reported_{};
+	int reported_n_ = 0, reported_next_ = 0;
 	int status_mid_ = -1;
 	std::atomic<bool> status_acked_{ false };
 	std::thread thread_;

@@ -71,6 +71,20 @@ int count_lines_with(const std::string &text, const std::string &a, const std::s
 	return n;
 }
 
+// Each mqtt warning's reason: the line up to "; retrying" (the rest counts
+// the buffered events).
+std::vector<std::string> warned_reasons(const std::string &text)
+{
+	std::vector<std::string> reasons;
+	std::size_t start = 0;
+	while ((start = text.find("warning: mqtt:", start)) != std::string::npos) {
+		const std::size_t end = std::min(text.find("; retrying", start), text.find('\n', start));
+		reasons.push_back(text.substr(start, end - start));
+		start = end;
+	}
+	return reasons;
+}
+
 std::string event(int seq)
 {
 	char payload[96];
@@ -158,8 +172,9 @@ protected:
 		EXPECT_EQ(stats.dropped, 0u);
 	}
 
-	// A publisher with c that cannot connect: it keeps the events, its last
-	// error has reason, and gazed's log warned of it once. The last error.
+	// A publisher with c that cannot connect: it keeps the events, gazed's
+	// log warned of reason once and of no reason twice, and its last error
+	// is one of the reasons warned of. Returns the last error.
 	std::string expect_refused_once(const daemon::MqttConfig &c, const std::string &reason)
 	{
 		StderrCapture log(dir_ + "/gazed.log");
@@ -168,9 +183,14 @@ protected:
 		EXPECT_TRUE(publisher.start(c, error)) << error;
 		publish_while_refused(publisher, 5);
 		const std::string why = publisher.stats().last_error;
-		EXPECT_NE(why.find(reason), std::string::npos) << why;
-		EXPECT_EQ(count_lines_with(log.text(), "cannot connect", reason), 1) << log.text();
-		std::printf("gazed's log:\n%s", log.text().c_str());
+		const std::string text = log.text();
+		EXPECT_EQ(count_lines_with(text, "cannot connect", reason), 1) << text;
+		EXPECT_EQ(count_lines_with(text, "warning: mqtt:", " " + why + "; retrying"), 1)
+			<< "last error: " << why << "\n" << text;
+		const std::vector<std::string> warned = warned_reasons(text);
+		for (std::size_t i = 0; i < warned.size(); ++i)
+			EXPECT_EQ(std::count(warned.begin(), warned.end(), warned[i]), 1) << text;
+		std::printf("gazed's log:\n%s", text.c_str());
 		return why;
 	}
 
@@ -255,7 +275,8 @@ TEST_F(MqttTlsTest, ABrokerCertificateTheCaDoesNotSignIsRefused)
 {
 	daemon::MqttConfig c = config("kiosk-ca");
 	c.tls_ca_file = dir_ + "/other-ca.pem";
-	expect_refused_once(c, "certificate verify failed");
+	const std::string why = expect_refused_once(c, "certificate verify failed");
+	EXPECT_NE(why.find("certificate verify failed"), std::string::npos) << why;
 }
 
 TEST_F(MqttTlsTest, NoClientCertificateIsRefused)
@@ -264,7 +285,8 @@ TEST_F(MqttTlsTest, NoClientCertificateIsRefused)
 	c.tls_cert_file.clear();
 	c.tls_key_file.clear();
 	// TLS 1.3: the broker's alert comes after the handshake, as the
-	// connection's first read.
+	// connection's first read; some attempts read a bare "Protocol error"
+	// instead, so the last error can be either (each is warned of once).
 	expect_refused_once(c, "certificate required");
 }
 
@@ -277,6 +299,7 @@ TEST_F(MqttTlsTest, ATruncatedCaFileIsSaidAtTheFirstAttempt)
 	daemon::MqttConfig c = config("kiosk-truncated");
 	c.tls_ca_file = dir_ + "/truncated.pem";
 	const std::string why = expect_refused_once(c, "Unable to load CA certificates");
+	EXPECT_NE(why.find("Unable to load CA certificates"), std::string::npos) << why;
 	EXPECT_NE(why.find(c.tls_ca_file), std::string::npos) << why;
 }
 
