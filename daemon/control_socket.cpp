@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "daemon/log.h"
+#include "daemon/tls_certificate.h"
 
 namespace gazed::daemon {
 
@@ -329,6 +330,15 @@ std::string format_status_reply(const ControlStatus &s, std::int64_t now_ns)
 		m.add("connects", s.mqtt.connects);
 		m.add("connect_failures", s.mqtt.connect_failures);
 		m.add("last_error", s.mqtt.last_error);
+		// ISO 8601, "" without TLS.
+		std::string expires;
+		if (s.mqtt.tls_expires != 0) {
+			expires = format_utc(s.mqtt.tls_expires);   // "YYYY-MM-DD HH:MM:SS UTC"
+			expires[10] = 'T';
+			expires.resize(19);
+			expires += 'Z';
+		}
+		m.add("tls_expires", std::string_view(expires));
 		m.close();
 	}
 	o.key("recording");

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <string_view>
 
@@ -193,6 +194,11 @@ int main(int argc, char **argv)
 					     error.c_str());
 				return kExitConfig;
 			}
+			// Dates are warnings: the daemon starts with them too.
+			std::int64_t expires = 0;
+			for (const std::string &line :
+			     MqttPublisher::tls_date_problems(mqtt, static_cast<std::int64_t>(std::time(nullptr)), expires))
+				std::fprintf(stderr, "gazed: warning: %s\n", line.c_str());
 		}
 #endif
 		std::printf("gazed: %s: ok (profile %s)\n",

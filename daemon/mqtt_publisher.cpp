@@ -7,10 +7,12 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <tuple>
 
 #include "daemon/log.h"
+#include "daemon/tls_certificate.h"
 
 namespace gazed::daemon {
 
@@ -143,6 +145,18 @@ bool MqttPublisher::check(MqttConfig &config, std::string &error)
 			return false;
 		}
 	}
+	// The certificates themselves: a file cut short or not base64 would
+	// otherwise be found only at the first connect, as OpenSSL's bare
+	// "Unable to load" line.
+	for (const auto &[key, path] : { std::pair<const char *, const std::string &>{ "tls_ca_file", config.tls_ca_file },
+					{ "tls_cert_file", config.tls_cert_file } }) {
+		std::vector<CertificateValidity> certificates;
+		std::string why;
+		if (!path.empty() && !read_pem_certificates(path, certificates, why)) {
+			error = std::string("mqtt.") + key + " '" + path + "': " + why;
+			return false;
+		}
+	}
 	if (config.tls_cert_file.empty() != config.tls_key_file.empty()) {
 		error = "mqtt.tls_cert_file and mqtt.tls_key_file: give both or neither";
 		return false;
@@ -154,6 +168,40 @@ bool MqttPublisher::check(MqttConfig &config, std::string &error)
 	return true;
 }
 
+std::vector<std::string> MqttPublisher::tls_date_problems(const MqttConfig &config, std::int64_t now,
+							   std::int64_t &expires)
+{
+	std::vector<std::string> lines;
+	expires = 0;
+	for (const auto &[key, path] : { std::pair<const char *, const std::string &>{ "tls_cert_file", config.tls_cert_file },
+					{ "tls_ca_file", config.tls_ca_file } }) {
+		std::vector<CertificateValidity> certificates;
+		std::string why;
+		if (path.empty() || !read_pem_certificates(path, certificates, why))
+			continue;   // check() has said why
+		if (expires == 0)
+			expires = certificates.front().not_after;
+		int said = 0, more = 0;
+		for (std::size_t i = 0; i < certificates.size(); ++i) {
+			const std::string problem = certificate_date_problem(certificates[i], now, kTlsWarnDays);
+			if (problem.empty())
+				continue;
+			if (said == 3) {
+				++more;
+				continue;
+			}
+			++said;
+			lines.push_back(std::string("mqtt.") + key + " '" + path + "'" +
+					(certificates.size() > 1 ? ", certificate " + std::to_string(i + 1) : std::string()) +
+					": " + problem);
+		}
+		if (more > 0)
+			lines.push_back(std::string("mqtt.") + key + " '" + path + "': and " + std::to_string(more) +
+					" more certificates with a date problem");
+	}
+	return lines;
+}
+
 bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 {
 	if (mosq_) {
@@ -163,6 +211,13 @@ bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 	config_ = config;
 	if (!check(config_, error))
 		return false;
+
+	// Not an error: the other outputs go on, and the broker's refusal is
+	// said again at the connect.
+	std::int64_t expires = 0;
+	for (const std::string &line : tls_date_problems(config_, static_cast<std::int64_t>(std::time(nullptr)), expires))
+		GAZED_LOG_WARN("%s", line.c_str());
+	stats_.tls_expires = expires;
 
 	topic_base_ = config_.topic_prefix + "/" + config_.device_id;
 	status_topic_ = topic_base_ + "/status";

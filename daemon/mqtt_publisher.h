@@ -59,6 +59,9 @@ struct MqttStats {
 	// Why the last attempt failed ("" after a connection): the socket's or
 	// the broker's answer, with libmosquitto's own TLS error where it gave one.
 	char last_error[384] = {};
+	// With TLS: when the client certificate (or, without one, the CA
+	// file's first) stops being valid, seconds since 1970 UTC; 0 without TLS.
+	std::int64_t tls_expires = 0;
 };
 
 class MqttPublisher {
@@ -76,6 +79,14 @@ public:
 	// topic levels, the password file (read into password) and the TLS
 	// files (readable, PEM of their kind). Fills device_id's default.
 	static bool check(MqttConfig &config, std::string &error);
+	// After check(): a line for each TLS certificate whose dates are wrong at
+	// now or end within kTlsWarnDays ("mqtt.tls_cert_file '...': expired on
+	// ..."), at most 3 a file; the client certificate's end (or the CA
+	// file's first one's) into expires. start() logs them as warnings,
+	// `gazed --check-config` prints them.
+	static constexpr int kTlsWarnDays = 30;
+	static std::vector<std::string> tls_date_problems(const MqttConfig &config, std::int64_t now,
+							  std::int64_t &expires);
 	// check(), then creates the client and starts its thread. A broker that
 	// is not reachable is not an error: the thread keeps trying with backoff.
 	bool start(const MqttConfig &config, std::string &error);

@@ -200,12 +200,14 @@ void print_status(const nlohmann::json &s)
 		    text_of(gpio["suppressed"]).c_str(), text_of(gpio["button_presses"]).c_str());
 	if (mqtt.value("enabled", false)) {
 		const std::string last_error = mqtt.value("last_error", std::string());
+		const std::string tls_expires = mqtt.value("tls_expires", std::string());
 		std::printf("mqtt        %s: %s queued, %s acknowledged, %s buffered, %s dropped, "
-			    "%s connects, %s failed%s%s\n",
+			    "%s connects, %s failed%s%s%s%s\n",
 			    mqtt.value("connected", false) ? "connected" : "not connected",
 			    text_of(mqtt["queued"]).c_str(), text_of(mqtt["acknowledged"]).c_str(),
 			    text_of(mqtt["buffered"]).c_str(), text_of(mqtt["dropped"]).c_str(),
 			    text_of(mqtt["connects"]).c_str(), text_of(mqtt["connect_failures"]).c_str(),
+			    tls_expires.empty() ? "" : "; TLS certificate until ", tls_expires.c_str(),
 			    last_error.empty() ? "" : "; last: ", last_error.c_str());
 	} else {
 		std::printf("mqtt        off\n");

@@ -296,5 +296,26 @@ TEST_F(DaemonCli, HelpListsEveryConfigSectionAndCheckConfigChecks)
 	EXPECT_NE(r.err.find(dir_ + "/mqtt.toml: mqtt.tls_ca_file '" + dir_ + "/ca.pem': no PEM"),
 		  std::string::npos)
 		<< r.err;
+	// A certificate cut short is an error; one that has expired is a
+	// warning (the daemon starts with it, its other outputs work).
+	write_text(dir_ + "/ca.pem", "-----BEGIN CERTIFICATE-----\nMIIBfzCCASWgAwIBAgIU\n");
+	r = run_command(kGazed + " --config " + dir_ + "/mqtt.toml --check-config");
+	EXPECT_EQ(r.exit_code, 3) << r.err;
+	EXPECT_NE(r.err.find("mqtt.tls_ca_file '" + dir_ + "/ca.pem': certificate 1: no END line"),
+		  std::string::npos)
+		<< r.err;
+	if (run_command("command -v openssl").exit_code == 0) {
+		const CommandResult made = run_command(
+			"(cd " + dir_ + " && openssl req -newkey ec -pkeyopt ec_paramgen_curve:prime256v1"
+			" -nodes -keyout ca.key -out ca.csr -subj /CN=gazed-expired-ca"
+			" && openssl x509 -req -in ca.csr -key ca.key -days -1 -out ca.pem)");
+		ASSERT_EQ(made.exit_code, 0) << made.err;
+		r = run_command(kGazed + " --config " + dir_ + "/mqtt.toml --check-config");
+		EXPECT_EQ(r.exit_code, 0) << r.err;
+		EXPECT_NE(r.err.find("gazed: warning: mqtt.tls_ca_file '" + dir_ + "/ca.pem': expired on "),
+			  std::string::npos)
+			<< r.err;
+		EXPECT_NE(r.out.find("ok"), std::string::npos) << r.out;
+	}
 #endif
 }

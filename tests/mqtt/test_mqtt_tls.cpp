@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -85,6 +86,18 @@ std::vector<std::string> warned_reasons(const std::string &text)
 	return reasons;
 }
 
+// The certificate's notAfter as openssl reads it, seconds since 1970 UTC.
+std::int64_t openssl_end(const std::string &path)
+{
+	const test::CommandResult r =
+		test::run_command("openssl x509 -in " + path + " -noout -enddate -dateopt iso_8601");
+	std::tm tm{};
+	const std::size_t eq = r.out.find('=');
+	if (eq == std::string::npos || !strptime(r.out.c_str() + eq + 1, "%Y-%m-%d %H:%M:%S", &tm))
+		return -1;
+	return static_cast<std::int64_t>(timegm(&tm));
+}
+
 std::string event(int seq)
 {
 	char payload[96];
@@ -110,16 +123,19 @@ protected:
 		const std::string make =
 			"(set -e; cd " + dir_ +
 			"; key='-newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes'"
-			"; openssl req -x509 $key -keyout ca.key -out ca.pem -days 2 -subj /CN=gazed-test-ca"
-			"; openssl req -x509 $key -keyout other-ca.key -out other-ca.pem -days 2"
+			"; openssl req -x509 $key -keyout ca.key -out ca.pem -days 365 -subj /CN=gazed-test-ca"
+			"; openssl req -x509 $key -keyout other-ca.key -out other-ca.pem -days 365"
 			" -subj /CN=gazed-other-ca"
 			"; openssl req $key -keyout server.key -out server.csr -subj /CN=127.0.0.1"
 			"; printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > server.ext"
 			"; openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial"
-			" -out server.pem -days 2 -extfile server.ext"
+			" -out server.pem -days 365 -extfile server.ext"
 			"; openssl req $key -keyout client.key -out client.csr -subj /CN=kiosk-tls"
 			"; openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial"
-			" -out client.pem -days 2"
+			" -out client.pem -days 365"
+			// Ended yesterday (-days -1), signed by the same CA.
+			"; openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial"
+			" -out client-expired.pem -days -1"
 			"; mosquitto_passwd -b -c passwd kiosk right-password"
 			"; printf 'right-password\\n' > password; chmod 600 password)";
 		const test::CommandResult made = test::run_command(make);
@@ -225,6 +241,7 @@ TEST_F(MqttTlsTest, EventsArriveOverTlsWithACertificateAndAPassword)
 	EXPECT_EQ(stats.connects, 1u);
 	EXPECT_EQ(stats.connect_failures, 0u);
 	EXPECT_STREQ(stats.last_error, "");
+	EXPECT_EQ(stats.tls_expires, openssl_end(dir_ + "/client.pem"));
 	// The broker saw the client as TLS with its certificate, not anonymous.
 	const std::string log = test::read_file(dir_ + "/mosquitto.log");
 	EXPECT_NE(log.find("u'kiosk'"), std::string::npos) << log;
@@ -290,17 +307,40 @@ TEST_F(MqttTlsTest, NoClientCertificateIsRefused)
 	expect_refused_once(c, "certificate required");
 }
 
-TEST_F(MqttTlsTest, ATruncatedCaFileIsSaidAtTheFirstAttempt)
+TEST_F(MqttTlsTest, ATruncatedCaFileIsAConfigErrorAtStart)
 {
-	// Half of the CA's PEM: it has the BEGIN line start() looks for, but
-	// OpenSSL cannot load it.
+	// Half of the CA's PEM: it has the BEGIN line, but no certificate can be
+	// read from it. Said at start, not as OpenSSL's "Unable to load CA
+	// certificates" at every connect.
 	const std::string pem = test::read_file(dir_ + "/ca.pem");
 	std::ofstream(dir_ + "/truncated.pem") << pem.substr(0, pem.size() / 2);
 	daemon::MqttConfig c = config("kiosk-truncated");
 	c.tls_ca_file = dir_ + "/truncated.pem";
-	const std::string why = expect_refused_once(c, "Unable to load CA certificates");
-	EXPECT_NE(why.find("Unable to load CA certificates"), std::string::npos) << why;
-	EXPECT_NE(why.find(c.tls_ca_file), std::string::npos) << why;
+	daemon::MqttPublisher publisher;
+	std::string error;
+	EXPECT_FALSE(publisher.start(c, error));
+	EXPECT_EQ(error, "mqtt.tls_ca_file '" + c.tls_ca_file +
+				 "': certificate 1: no END line (the file is cut short)");
+}
+
+TEST_F(MqttTlsTest, AnExpiredClientCertificateIsSaidAtStartAndLosesNothing)
+{
+	daemon::MqttConfig c = config("kiosk-expired");
+	c.tls_cert_file = dir_ + "/client-expired.pem";
+	StderrCapture log(dir_ + "/gazed.log");
+	daemon::MqttPublisher publisher;
+	std::string error;
+	// Not an error: the device's other outputs go on, and the events wait
+	// for a renewed certificate.
+	ASSERT_TRUE(publisher.start(c, error)) << error;
+	EXPECT_EQ(count_lines_with(log.text(), "warning: mqtt.tls_cert_file '" + c.tls_cert_file + "': expired on ",
+				   "; the connection will be refused until it is renewed"),
+		  1)
+		<< log.text();
+	EXPECT_EQ(count_lines_with(log.text(), "warning: mqtt.tls_", ""), 1) << log.text();
+	EXPECT_EQ(publisher.stats().tls_expires, openssl_end(c.tls_cert_file));
+	publish_while_refused(publisher, 5);
+	std::printf("gazed's log:\n%s", log.text().c_str());
 }
 
 TEST_F(MqttTlsTest, AKeyOrCertificateInTheWrongPlaceIsAConfigError)

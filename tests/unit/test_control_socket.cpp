@@ -276,6 +276,7 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	mqtt.buffered = 8;
 	mqtt.connect_failures = 3;
 	std::snprintf(mqtt.last_error, sizeof(mqtt.last_error), "cannot connect: Connection refused");
+	mqtt.tls_expires = 1798761600;   // 2027-01-01 00:00:00 UTC
 	std::uint64_t allocations = 0;
 	const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(1300);
 	while (std::chrono::steady_clock::now() < end || answered < 5) {
@@ -304,6 +305,7 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	EXPECT_EQ(status["mqtt"]["buffered"].get<std::uint64_t>(), 8u);
 	EXPECT_EQ(status["mqtt"]["connect_failures"].get<std::uint64_t>(), 3u);
 	EXPECT_EQ(status["mqtt"]["last_error"].get<std::string>(), "cannot connect: Connection refused");
+	EXPECT_EQ(status["mqtt"]["tls_expires"].get<std::string>(), "2027-01-01T00:00:00Z");
 	session.close();
 	EXPECT_FALSE(std::filesystem::exists(config_.socket));
 }
