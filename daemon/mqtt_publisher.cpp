@@ -177,8 +177,14 @@ std::vector<std::string> MqttPublisher::tls_date_problems(const MqttConfig &conf
 					{ "tls_ca_file", config.tls_ca_file } }) {
 		std::vector<CertificateValidity> certificates;
 		std::string why;
-		if (path.empty() || !read_pem_certificates(path, certificates, why))
-			continue;   // check() has said why
+		if (path.empty())
+			continue;
+		if (!read_pem_certificates(path, certificates, why)) {
+			// At start check() has refused it; this is a file changed since.
+			lines.push_back(std::string("mqtt.") + key + " '" + path + "': " + why +
+					" (the next connect reads it)");
+			continue;
+		}
 		if (expires == 0)
 			expires = certificates.front().not_after;
 		int said = 0, more = 0;
@@ -441,7 +447,21 @@ void MqttPublisher::run()
 						      std::chrono::duration<double>(backoff_s));
 		backoff_s = std::min(backoff_s * 2.0, config_.reconnect_max_s);
 	};
+	const auto recheck = std::chrono::duration_cast<clock::duration>(
+		std::chrono::duration<double>(config_.tls_recheck_s));
+	auto next_date_check = clock::now() + recheck;   // start() said them first
 	while (!stop_) {
+		if (!config_.tls_ca_file.empty() && clock::now() >= next_date_check) {
+			next_date_check = clock::now() + recheck;
+			std::int64_t expires = 0;
+			for (const std::string &line :
+			     tls_date_problems(config_, static_cast<std::int64_t>(std::time(nullptr)), expires))
+				GAZED_LOG_WARN("%s", line.c_str());
+			if (expires != 0) {
+				std::lock_guard lock(mutex_);
+				stats_.tls_expires = expires;
+			}
+		}
 		if (need_connect) {
 			if (clock::now() < next_attempt) {
 				std::this_thread::sleep_for(std::chrono::milliseconds(20));

@@ -45,6 +45,10 @@ struct MqttConfig {
 	int buffer_events = 1000;           // events kept while the broker is away
 	double reconnect_min_s = 0.5;       // backoff doubles up to the max
 	double reconnect_max_s = 30.0;
+	// While gazed runs, the TLS files' dates are read and said again this
+	// often (a kiosk runs for months; a renewed file on disk is picked up).
+	// Not a config key; tests shorten it.
+	double tls_recheck_s = 86400.0;
 };
 
 struct MqttStats {

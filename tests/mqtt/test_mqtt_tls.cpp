@@ -14,6 +14,7 @@
 #include <ctime>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -341,6 +342,40 @@ TEST_F(MqttTlsTest, AnExpiredClientCertificateIsSaidAtStartAndLosesNothing)
 	EXPECT_EQ(publisher.stats().tls_expires, openssl_end(c.tls_cert_file));
 	publish_while_refused(publisher, 5);
 	std::printf("gazed's log:\n%s", log.text().c_str());
+}
+
+TEST_F(MqttTlsTest, ACertificateAboutToEndIsSaidAgainWhileGazedRunsUntilRenewed)
+{
+	// A client certificate with 2 days left, then renewed on disk for a year
+	// while gazed runs.
+	ASSERT_EQ(test::run_command("(cd " + dir_ +
+				    " && openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key"
+				    " -CAcreateserial -out client-ending.pem -days 2)")
+			  .exit_code,
+		  0);
+	daemon::MqttConfig c = config("kiosk-ending");
+	c.tls_cert_file = dir_ + "/client-ending.pem";
+	c.tls_recheck_s = 0.2;
+	StderrCapture log(dir_ + "/gazed.log");
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(c, error)) << error;
+	const std::string ending = "warning: mqtt.tls_cert_file '" + c.tls_cert_file + "': expires on ";
+	// Said at start and again at each re-check; the connection works meanwhile.
+	ASSERT_TRUE(test::wait_until([&] { return count_lines_with(log.text(), ending, "; renew it") >= 3; }, 5s))
+		<< log.text();
+	ASSERT_TRUE(test::wait_until([&] { return publisher.stats().connected; }, 10s))
+		<< publisher.stats().last_error;
+	EXPECT_EQ(publisher.stats().tls_expires, openssl_end(c.tls_cert_file));
+
+	ASSERT_EQ(test::run_command("cp " + dir_ + "/client.pem " + c.tls_cert_file).exit_code, 0);
+	const std::int64_t renewed = openssl_end(c.tls_cert_file);
+	ASSERT_TRUE(test::wait_until([&] { return publisher.stats().tls_expires == renewed; }, 5s))
+		<< publisher.stats().tls_expires << " vs " << renewed;
+	const int said = count_lines_with(log.text(), ending, "; renew it");
+	std::this_thread::sleep_for(600ms);
+	EXPECT_EQ(count_lines_with(log.text(), ending, "; renew it"), said) << log.text();
+	EXPECT_EQ(count_lines_with(log.text(), "warning: mqtt.tls_ca_file", ""), 0) << log.text();
 }
 
 TEST_F(MqttTlsTest, AKeyOrCertificateInTheWrongPlaceIsAConfigError)
