@@ -1,5 +1,7 @@
 // gazed: watches a face through one camera and reports landmarks and head
 // pose per frame. See README.md and `gazed --help`.
+#include <sys/stat.h>
+
 #include <cerrno>
 #include <csignal>
 #include <cstdio>
@@ -105,6 +107,16 @@ int main(int argc, char **argv)
 		}
 	}
 
+	// A password written into a config file others can read (it is usually
+	// 0644): said, not refused; password_file is the way (docs/MQTT.md).
+	std::string password_warning;
+	if (!config_path.empty() && !config.mqtt.password.empty() && config.mqtt.password_file.empty()) {
+		struct stat st {};
+		if (::stat(config_path.c_str(), &st) == 0 && (st.st_mode & 044) != 0)
+			password_warning = "mqtt.password is written in " + config_path +
+					   ", which the group or others can read; put it in mqtt.password_file (chmod 600)";
+	}
+
 	// The user profile ([profiles], daemon/profiles.h) over the file, before
 	// the command line.
 	{
@@ -186,6 +198,8 @@ int main(int argc, char **argv)
 		// Its files too: a wrong CA or key file would otherwise show only
 		// when the daemon starts.
 		if (config.mqtt.enabled) {
+			if (!password_warning.empty())
+				std::fprintf(stderr, "gazed: warning: %s\n", password_warning.c_str());
 			MqttConfig mqtt = config.mqtt;
 			std::string error;
 			if (!MqttPublisher::check(mqtt, error)) {
@@ -195,6 +209,8 @@ int main(int argc, char **argv)
 				return kExitConfig;
 			}
 			// Dates are warnings: the daemon starts with them too.
+			for (const std::string &line : MqttPublisher::secret_file_problems(mqtt))
+				std::fprintf(stderr, "gazed: warning: %s\n", line.c_str());
 			std::int64_t expires = 0;
 			for (const std::string &line :
 			     MqttPublisher::tls_date_problems(mqtt, static_cast<std::int64_t>(std::time(nullptr)), expires))
@@ -207,6 +223,8 @@ int main(int argc, char **argv)
 		return kExitOk;
 	}
 
+	if (config.mqtt.enabled && !password_warning.empty())
+		GAZED_LOG_WARN("%s", password_warning.c_str());
 	install_signals();
 	RunSummary summary;
 	const int code = run_daemon(config, summary, overrides);

@@ -1,6 +1,7 @@
 #include "daemon/mqtt_publisher.h"
 
 #include <mosquitto.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -168,6 +169,22 @@ bool MqttPublisher::check(MqttConfig &config, std::string &error)
 	return true;
 }
 
+std::vector<std::string> MqttPublisher::secret_file_problems(const MqttConfig &config)
+{
+	std::vector<std::string> lines;
+	for (const auto &[key, path] : { std::pair<const char *, const std::string &>{ "password_file", config.password_file },
+					{ "tls_key_file", config.tls_key_file } }) {
+		struct stat st {};
+		if (path.empty() || ::stat(path.c_str(), &st) != 0 || (st.st_mode & 077) == 0)
+			continue;
+		char mode[8];
+		std::snprintf(mode, sizeof(mode), "%04o", static_cast<unsigned>(st.st_mode & 07777));
+		lines.push_back(std::string("mqtt.") + key + " '" + path + "': mode " + mode +
+				" lets the group or others read this secret; chmod 600 it (owned by the gazed user)");
+	}
+	return lines;
+}
+
 std::vector<std::string> MqttPublisher::tls_date_problems(const MqttConfig &config, std::int64_t now,
 							   std::int64_t &expires)
 {
@@ -221,6 +238,8 @@ bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 	// Not an error: the other outputs go on, and the broker's refusal is
 	// said again at the connect.
 	std::int64_t expires = 0;
+	for (const std::string &line : secret_file_problems(config_))
+		GAZED_LOG_WARN("%s", line.c_str());
 	for (const std::string &line : tls_date_problems(config_, static_cast<std::int64_t>(std::time(nullptr)), expires))
 		GAZED_LOG_WARN("%s", line.c_str());
 	stats_.tls_expires = expires;

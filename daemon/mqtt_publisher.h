@@ -88,6 +88,10 @@ public:
 	// ..."), at most 3 a file; the client certificate's end (or the CA
 	// file's first one's) into expires. start() logs them as warnings,
 	// `gazed --check-config` prints them.
+	// A line for each secret file (password_file, tls_key_file) that the
+	// group or others may read: said at start and by --check-config, not
+	// refused (mosquitto's own files are checked the same way).
+	static std::vector<std::string> secret_file_problems(const MqttConfig &config);
 	static constexpr int kTlsWarnDays = 30;
 	static std::vector<std::string> tls_date_problems(const MqttConfig &config, std::int64_t now,
 							  std::int64_t &expires);

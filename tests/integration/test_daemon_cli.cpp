@@ -9,6 +9,8 @@
 #include <thread>
 #include <vector>
 
+#include <sys/stat.h>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -317,5 +319,31 @@ TEST_F(DaemonCli, HelpListsEveryConfigSectionAndCheckConfigChecks)
 			<< r.err;
 		EXPECT_NE(r.out.find("ok"), std::string::npos) << r.out;
 	}
+	// Secrets others can read: warned of, not refused.
+	write_text(dir_ + "/password", "secret\n");
+	ASSERT_EQ(::chmod((dir_ + "/password").c_str(), 0644), 0);
+	write_text(dir_ + "/secret.toml", "[mqtt]\nenabled = true\nusername = \"kiosk\"\npassword_file = \"" +
+						  dir_ + "/password\"\n");
+	r = run_command(kGazed + " --config " + dir_ + "/secret.toml --check-config");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.err.find("gazed: warning: mqtt.password_file '" + dir_ +
+			     "/password': mode 0644 lets the group or others read this secret"),
+		  std::string::npos)
+		<< r.err;
+	ASSERT_EQ(::chmod((dir_ + "/password").c_str(), 0600), 0);
+	r = run_command(kGazed + " --config " + dir_ + "/secret.toml --check-config");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+	write_text(dir_ + "/inline.toml", "[mqtt]\nenabled = true\nusername = \"kiosk\"\npassword = \"secret\"\n");
+	ASSERT_EQ(::chmod((dir_ + "/inline.toml").c_str(), 0644), 0);
+	r = run_command(kGazed + " --config " + dir_ + "/inline.toml --check-config");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.err.find("gazed: warning: mqtt.password is written in " + dir_ +
+			     "/inline.toml, which the group or others can read"),
+		  std::string::npos)
+		<< r.err;
+	ASSERT_EQ(::chmod((dir_ + "/inline.toml").c_str(), 0600), 0);
+	r = run_command(kGazed + " --config " + dir_ + "/inline.toml --check-config");
+	EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
 #endif
 }

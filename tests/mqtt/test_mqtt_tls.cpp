@@ -6,6 +6,7 @@
 // one warning that names the reason, and lose nothing: the events wait, and
 // arrive once the cause is fixed.
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -376,6 +377,35 @@ TEST_F(MqttTlsTest, ACertificateAboutToEndIsSaidAgainWhileGazedRunsUntilRenewed)
 	std::this_thread::sleep_for(600ms);
 	EXPECT_EQ(count_lines_with(log.text(), ending, "; renew it"), said) << log.text();
 	EXPECT_EQ(count_lines_with(log.text(), "warning: mqtt.tls_ca_file", ""), 0) << log.text();
+}
+
+TEST_F(MqttTlsTest, ASecretFileOthersCanReadIsWarnedOfAtStart)
+{
+	daemon::MqttConfig c = config("kiosk-mode");
+	{
+		StderrCapture log(dir_ + "/gazed.log");
+		daemon::MqttPublisher publisher;
+		std::string error;
+		ASSERT_TRUE(publisher.start(c, error)) << error;
+		EXPECT_EQ(count_lines_with(log.text(), "warning: mqtt.", ""), 0) << log.text();
+	}
+	ASSERT_EQ(::chmod(c.password_file.c_str(), 0640), 0);
+	ASSERT_EQ(::chmod(c.tls_key_file.c_str(), 0644), 0);
+	StderrCapture log(dir_ + "/gazed.log");
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(c, error)) << error;
+	EXPECT_EQ(count_lines_with(log.text(), "warning: mqtt.password_file '" + c.password_file + "': mode 0640",
+				   "chmod 600"),
+		  1)
+		<< log.text();
+	EXPECT_EQ(count_lines_with(log.text(), "warning: mqtt.tls_key_file '" + c.tls_key_file + "': mode 0644",
+				   "chmod 600"),
+		  1)
+		<< log.text();
+	// It still connects: a warning, not a refusal.
+	EXPECT_TRUE(test::wait_until([&] { return publisher.stats().connected; }, 10s))
+		<< publisher.stats().last_error;
 }
 
 TEST_F(MqttTlsTest, AKeyOrCertificateInTheWrongPlaceIsAConfigError)
