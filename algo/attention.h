@@ -18,8 +18,9 @@
 // Counts every period_s: looks started, looks ended, dwell ms inside the
 // period, and whether a look is active.
 //
-// One face: the tracker follows one face, so people_looking is 0 or 1 for
-// the tracked face only; other people in view are not counted.
+// One face: the tracker follows one face, and this is its look. Other people
+// in view are counted apart, on the face verifier's passes (algo/
+// people_count.h), and added in the counts event (daemon/attention_events).
 // Fixed size, no allocation.
 #pragma once
 

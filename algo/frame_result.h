@@ -83,6 +83,18 @@ struct GazeResult {
 inline constexpr int kEyeRight = 0;            // the subject's right eye (image's left)
 inline constexpr int kEyeLeft = 1;
 
+// Faces in view on the face verifier's last detection pass (algo/
+// people_count.h): a snapshot every verify_interval frames, for attention's
+// people counts. valid false: no pass has counted (off, or none yet).
+struct PeopleCount {
+	bool valid = false;
+	std::uint64_t frame = 0;        // the frame that pass ran on
+	int faces = 0;                  // faces found there, the tracked one too
+	int others = 0;                 // faces other than the tracked one
+	int others_fitted = 0;          // of those, with a head pose (fit within its limit)
+	int others_looking = 0;         // of those, whose head points at the screen
+};
+
 struct FrameResult {
 	std::uint64_t frame = 0;               // index of the processed frame
 	std::int64_t t_ns = 0;                 // capture time, monotonic ns
@@ -98,6 +110,7 @@ struct FrameResult {
 	PointerResult pointer;                 // [pointer] (algo/pointer.h)
 	GestureResult gestures;                 // the blink switch (algo/blink_gestures.h)
 	AttentionResult attention;             // [attention] (algo/attention.h); enabled false: off
+	PeopleCount people;                    // others in view ([attention] count_others)
 };
 
 } // namespace gazed::algo

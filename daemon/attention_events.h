@@ -22,6 +22,9 @@ struct AttentionSettings {
 	algo::AttentionConfig algo;
 	std::string events;                   // JSON Lines of events: path, "-" stdout, "" none
 	bool mqtt = true;                     // publish events when [mqtt] is enabled
+	// Count the other faces in view too (algo/people_count.h): their head
+	// pose on each face-verifier pass ([tracker] verify_interval).
+	bool count_others = true;
 };
 
 // The event line (no newline) for a frame whose attention has started,

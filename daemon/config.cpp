@@ -518,6 +518,7 @@ const std::vector<Key> &keys()
 		{ "attention", "period_s", number(0.0, 86400.0, [](Config &c, double v) { c.attention.algo.period_s = v; }) },
 		{ "attention", "events", string([](Config &c, const std::string &v, std::string &) { c.attention.events = v; return true; }) },
 		{ "attention", "mqtt", boolean([](Config &c, bool v) { c.attention.mqtt = v; }) },
+		{ "attention", "count_others", boolean([](Config &c, bool v) { c.attention.count_others = v; }) },
 
 		{ "daemon", "max_frames", integer(0, INT64_MAX, [](Config &c, std::int64_t v) { c.max_frames = v; }) },
 		{ "daemon", "log_level", string([](Config &c, const std::string &v, std::string &why) {

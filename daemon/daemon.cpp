@@ -75,6 +75,9 @@ FrameProcessorConfig processor_config(const Config &config)
 	out.tracker = config.tracker;
 	out.detector_upsample = config.detector_upsample;
 	out.verify_interval = config.verify_interval;
+	out.count_people = config.attention.enabled && config.attention.count_others;
+	out.screen = config.screen;
+	out.people_margin_mm = config.attention.algo.margin_mm;
 	return out;
 }
 
@@ -218,6 +221,8 @@ ReloadOutcome reload_config(const std::string &profile, Config &active, LivePart
 			failed(error + " (the previous [attention] stays)");
 	}
 	active.screen = fresh.screen;
+	live.processor->set_people_counting(active.attention.enabled && active.attention.count_others,
+					    active.screen, active.attention.algo.margin_mm);
 	if ((changes.hid || changes.gpio) &&
 	    !switch_outputs(fresh, active, *live.hid, *live.gpio, error))
 		failed(error);

@@ -25,6 +25,7 @@
 
 #include "algo/dlib_face_detector.h"
 #include "algo/eye_stage.h"
+#include "algo/people_count.h"
 #include "algo/tracker.h"
 
 namespace gazed::daemon {
@@ -36,6 +37,12 @@ struct FrameProcessorConfig {
 	int detector_upsample = 1;
 	int verify_interval = 15;       // frames; 0: no verification
 	bool verify_waits = true;       // false: never block the loop on the verifier
+	// Other people in view (algo/people_count.h), counted on the verifier's
+	// passes: [attention] count_others with attention on. Changed live by
+	// FrameProcessor::set_people_counting().
+	bool count_people = false;
+	algo::ScreenGeometry screen;
+	double people_margin_mm = 50.0;
 };
 
 // How the verifications went (counted since configure()).
@@ -50,18 +57,30 @@ class FaceVerifier {
 public:
 	static constexpr int kMaxFaces = 16;
 
+	// What a pass counts of the other people in view, besides detecting.
+	struct PeopleJob {
+		bool enabled = false;
+		algo::RectI tracked;            // the tracked face's box on the frame
+		double focal_px = 0.0;
+		algo::ScreenGeometry screen;
+		double margin_mm = 50.0;
+	};
+
 	~FaceVerifier();
-	bool start(int width, int height, int upsample, std::string &error);
+	// model: for counting people (landmarks of the other faces); null: never.
+	bool start(int width, int height, int upsample, const algo::ShapePredictorModel *model,
+		   std::string &error);
 	void stop();
 
 	bool pending() const { return pending_; }
 	std::uint64_t pending_frame() const { return job_frame_; }
 	// Copies the frame into the verifier's buffer and starts a detection.
-	void submit(std::uint64_t frame, const algo::GrayImageView &image);
+	void submit(std::uint64_t frame, const algo::GrayImageView &image, const PeopleJob &people);
 	// Whether the submitted detection has finished.
 	bool done();
-	// Waits for the submitted detection; returns the number of faces.
-	int collect(algo::RectI *faces, int capacity);
+	// Waits for the submitted detection; returns the number of faces, and the
+	// pass's people count (valid false when the job did not ask).
+	int collect(algo::RectI *faces, int capacity, algo::PeopleCount &people);
 
 private:
 	void run();
@@ -81,6 +100,9 @@ private:
 	std::uint64_t job_frame_ = 0;
 	std::array<algo::RectI, kMaxFaces> faces_{};
 	int face_count_ = 0;
+	PeopleJob people_job_;                    // guarded by mutex_ until the thread takes it
+	std::unique_ptr<algo::PeopleCounter> counter_;   // null without a model
+	algo::PeopleCount people_;                // guarded by mutex_
 };
 
 class FrameProcessor {
@@ -100,6 +122,8 @@ public:
 	algo::Tracker &tracker() { return *tracker_; }
 	const algo::Tracker &tracker() const { return *tracker_; }
 	algo::EyeStage *eye_stage() { return eyes_.get(); }
+	// [attention] count_others, the screen and the margin, live (a reload).
+	void set_people_counting(bool enabled, const algo::ScreenGeometry &screen, double margin_mm);
 	const VerifyStats &verify_stats() const { return verify_stats_; }
 
 private:
@@ -112,6 +136,7 @@ private:
 	FaceVerifier verifier_;
 	std::array<algo::RectI, FaceVerifier::kMaxFaces> verified_{};
 	VerifyStats verify_stats_;
+	algo::PeopleCount people_;      // the last pass's, into every frame's result
 };
 
 } // namespace gazed::daemon

@@ -151,6 +151,7 @@ ReloadChanges compare_configs(const Config &running, const Config &fresh)
 	const AttentionSettings &ra = running.attention, &fa = fresh.attention;
 	c.attention_rules = ra.enabled && fa.enabled && (!same(ra.algo, fa.algo) || c.screen);
 	c.attention = ra.enabled != fa.enabled || ra.events != fa.events || ra.mqtt != fa.mqtt ||
+		      ra.count_others != fa.count_others ||
 		      !same(ra.algo, fa.algo) || (fa.enabled && c.screen);
 	c.pointer = !same(running.pointer, fresh.pointer) || (fresh.pointer.enabled && c.screen);
 	c.hid = !(running.hid == fresh.hid);

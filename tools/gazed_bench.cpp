@@ -19,6 +19,7 @@
 
 #include <dlib/image_processing.h>
 
+#include "algo/people_count.h"
 #include "daemon/eye_models.h"
 #include "daemon/frame_processor.h"
 #include "daemon/frame_store.h"
@@ -287,6 +288,50 @@ int main(int argc, char **argv)
 				    "%zu eyes; mean P(open) %.2f)\n",
 				    close_us, a.total_us > 0 ? close_us / a.total_us : 0.0, eye_inputs.size(),
 				    sink / (3.0 * double(eye_inputs.size())));
+		}
+	}
+	{
+		// Counting the other people in view (algo/people_count.h) costs the
+		// verifier thread a landmark and a head-pose fit per face, on top of
+		// the detector pass it runs anyway: both on the same frames, fastest
+		// of 3 each, every face counted as another (none tracked).
+		using clock = std::chrono::steady_clock;
+		algo::DlibFaceDetector detector(1);
+		algo::PeopleCounter counter;
+		std::string why;
+		if (counter.configure(model, frames[0].width, frames[0].height, why)) {
+			const algo::ScreenGeometry screen;
+			std::array<algo::RectI, algo::PeopleCounter::kMaxFaces> boxes{};
+			double detect_ms = 0.0, count_ms = 0.0;
+			int faces = 0, fitted = 0, used = 0;
+			const double focal = tracker.head_pose().focal_px();
+			for (std::size_t f = 0; f < frames.size() && used < 20; f += std::max<std::size_t>(1, frames.size() / 20)) {
+				const algo::GrayImageView view = frames[f].view();
+				double best_detect = 1e300, best_count = 1e300;
+				int found = 0;
+				algo::PeopleCount people;
+				for (int r = 0; r < 3; ++r) {
+					auto t0 = clock::now();
+					found = detector.detect(view, boxes.data(), int(boxes.size()));
+					auto t1 = clock::now();
+					counter.count(view, boxes.data(), found, algo::RectI{}, focal, screen, 50.0, f, people);
+					auto t2 = clock::now();
+					best_detect = std::min(best_detect, std::chrono::duration<double, std::milli>(t1 - t0).count());
+					best_count = std::min(best_count, std::chrono::duration<double, std::milli>(t2 - t1).count());
+				}
+				if (found == 0)
+					continue;
+				detect_ms += best_detect;
+				count_ms += best_count;
+				faces += found;
+				fitted += people.others_fitted;
+				++used;
+			}
+			if (used > 0 && faces > 0)
+				std::printf("people count: %.3f ms per other face (%d faces on %d frames, %d with a head "
+					    "pose), the detector pass %.3f ms per frame, ratio %.3f per face\n",
+					    count_ms / faces, faces, used, fitted, detect_ms / used,
+					    (count_ms / faces) / (detect_ms / used));
 		}
 	}
 	std::printf("stage result json: %.3f ms/frame\n", sums.format / n * 1e-6);

@@ -259,7 +259,7 @@ TEST(Attention, ConfigThroughTheParser)
 	ASSERT_TRUE(gazed::daemon::parse_config(
 		"[attention]\nenabled = true\nsource = \"head\"\nmargin_mm = 80.0\n"
 		"min_look_ms = 700\nend_grace_ms = 300\nperiod_s = 10.0\nevents = \"/tmp/x.jsonl\"\n"
-		"mqtt = false\neyes_open = false\n",
+		"mqtt = false\neyes_open = false\ncount_others = false\n",
 		"a.toml", config, error))
 		<< error;
 	EXPECT_TRUE(config.attention.enabled);
@@ -271,6 +271,8 @@ TEST(Attention, ConfigThroughTheParser)
 	EXPECT_FALSE(config.attention.algo.eyes_open);
 	EXPECT_EQ(config.attention.events, "/tmp/x.jsonl");
 	EXPECT_FALSE(config.attention.mqtt);
+	EXPECT_FALSE(config.attention.count_others);
+	EXPECT_TRUE(gazed::daemon::Config{}.attention.count_others);
 
 	Config bad;
 	EXPECT_FALSE(gazed::daemon::parse_config("[attention]\nsource = \"nose\"\n", "b.toml", bad, error));

@@ -31,6 +31,7 @@ TEST(Config, ShippedDefaultFileParsesToTheBuiltInDefaults)
 	EXPECT_EQ(from_file.landmark_model, built_in.landmark_model);
 	EXPECT_EQ(from_file.detector_upsample, built_in.detector_upsample);
 	EXPECT_EQ(from_file.verify_interval, built_in.verify_interval);
+	EXPECT_EQ(from_file.attention.count_others, built_in.attention.count_others);
 	EXPECT_FLOAT_EQ(from_file.tracker.min_fit_quality, built_in.tracker.min_fit_quality);
 	EXPECT_EQ(from_file.tracker.min_face_px, built_in.tracker.min_face_px);
 	EXPECT_EQ(from_file.tracker.head_pose.calibration_frames,

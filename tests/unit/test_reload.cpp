@@ -126,6 +126,12 @@ TEST(ReloadChanges, ScreenChangesReachThePointerAndAttentionOnlyWhenOn)
 	EXPECT_TRUE(c.attention);
 	EXPECT_FALSE(c.attention_rules);
 	EXPECT_FALSE(c.pointer);
+	// Counting the others in view: applied live, the look rules unchanged.
+	const Config alone = parsed("[pointer]\nenabled = true\n[attention]\nenabled = true\n"
+				    "count_others = false\n");
+	c = daemon::compare_configs(on, alone);
+	EXPECT_TRUE(c.attention);
+	EXPECT_FALSE(c.attention_rules);
 }
 
 TEST(ReloadChanges, ModelsOutputsAndDevicesAreTold)

@@ -1,0 +1,83 @@
+#include "algo/people_count.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace gazed::algo {
+
+namespace {
+
+double iou(const RectI &a, const RectI &b)
+{
+	const long w = std::min(a.right, b.right) - std::max(a.left, b.left) + 1;
+	const long h = std::min(a.bottom, b.bottom) - std::max(a.top, b.top) + 1;
+	if (a.empty() || b.empty() || w <= 0 || h <= 0)
+		return 0.0;
+	const double inter = double(w) * double(h);
+	return inter / (double(a.width()) * a.height() + double(b.width()) * b.height() - inter);
+}
+
+} // namespace
+
+bool PeopleCounter::configure(const ShapePredictorModel &model, int image_width, int image_height,
+			      std::string &error)
+{
+	if (image_width <= 0 || image_height <= 0) {
+		error = "people counter: bad image size";
+		return false;
+	}
+	width_ = image_width;
+	height_ = image_height;
+	focal_px_ = 0.0;
+	return predictor_.configure(model, error);
+}
+
+void PeopleCounter::count(const GrayImageView &image, const RectI *faces, int count,
+			  const RectI &tracked, double focal_px, const ScreenGeometry &screen,
+			  double margin_mm, std::uint64_t frame, PeopleCount &out)
+{
+	out = PeopleCount{};
+	out.valid = true;
+	out.frame = frame;
+	count = std::clamp(count, 0, kMaxFaces);
+	out.faces = count;
+	int tracked_index = -1;
+	double best = kSameFaceIou;
+	for (int i = 0; i < count && !tracked.empty(); ++i) {
+		const double o = iou(faces[i], tracked);
+		if (o >= best) {
+			best = o;
+			tracked_index = i;
+		}
+	}
+	// The tracked face's focal length: the same camera. Reconfigured only when
+	// it changes (once, after the tracker's identity and focal estimation).
+	if (focal_px > 0.0 && focal_px != focal_px_) {
+		HeadPoseConfig c;
+		c.focal_px = focal_px;
+		c.calibration_frames = 0;   // the mean face, fixed
+		std::string error;
+		if (head_pose_.configure(c, width_, height_, error))
+			focal_px_ = focal_px;
+	}
+	for (int i = 0; i < count; ++i) {
+		if (i == tracked_index)
+			continue;
+		HeadPose &head = heads_[static_cast<std::size_t>(out.others)];
+		head = HeadPose{};
+		++out.others;
+		if (focal_px_ <= 0.0 || !configured())
+			continue;
+		predictor_.predict(image, faces[i], landmarks_.data());
+		head_pose_.reset_tracking();   // another person: no temporal state
+		if (!head_pose_.update(landmarks_.data(), head) || !head.valid)
+			continue;
+		++out.others_fitted;
+		// The face looks along the head's -z: minus camera_from_head's third column.
+		const std::array<double, 9> &r = head.rotation;
+		const ScreenPoint point = intersect_screen(screen, head.t_mm, { -r[2], -r[5], -r[8] });
+		out.others_looking += screen_point_within(screen, point, margin_mm);
+	}
+}
+
+} // namespace gazed::algo
