@@ -291,6 +291,16 @@ std::string format_status_reply(const ControlStatus &s, std::int64_t now_ns)
 		e.add("gaze_pitch_deg", s.gaze_pitch_deg, 2);
 		e.close();
 	}
+	o.key("attention");
+	{
+		JsonObject a(out);
+		a.add("looking", s.attention_looking);
+		a.add("active", s.attention_active);
+		a.add("looks", s.attention_looks);
+		a.add("people_in_view", s.people_in_view);
+		a.add("people_looking", s.people_looking);
+		a.close();
+	}
 	o.key("calibration");
 	{
 		JsonObject c(out);

@@ -90,6 +90,12 @@ struct ControlStatus {
 	double gaze_yaw_deg = 0.0;
 	double gaze_pitch_deg = 0.0;
 	CalibrationStatus calibration;
+	// Kiosk attention on the last frame (docs/ATTENTION.md): off unless enabled.
+	bool attention_looking = false;       // this frame's condition
+	bool attention_active = false;        // a confirmed look in progress
+	std::uint64_t attention_looks = 0;    // number of the current or last look
+	int people_in_view = 0;               // the face verifier's last pass (or the tracked face)
+	int people_looking = 0;               // the tracked face's look plus the others'
 	// Sinks.
 	bool hid_active = false;
 	std::uint64_t hid_sent = 0;

@@ -238,10 +238,15 @@ void print_status(const nlohmann::json &s)
 	else
 		std::printf("blink       off\n");
 	const auto &att = set.value("attention", nlohmann::json::object());
+	const auto &now = s.value("attention", nlohmann::json::object());
 	if (att.value("enabled", false))
-		std::printf("attention   on: source %s, margin %s mm, min look %s ms, end grace %s ms\n",
+		std::printf("attention   on: source %s, margin %s mm, min look %s ms, end grace %s ms; "
+			    "now %s, %s looks, %s people in view, %s looking\n",
 			    text_of(att["source"]).c_str(), number(att["margin_mm"], 0).c_str(),
-			    text_of(att["min_look_ms"]).c_str(), text_of(att["end_grace_ms"]).c_str());
+			    text_of(att["min_look_ms"]).c_str(), text_of(att["end_grace_ms"]).c_str(),
+			    now.value("active", false) ? "in a look" : now.value("looking", false) ? "looking" : "not looking",
+			    text_of(now["looks"]).c_str(), text_of(now["people_in_view"]).c_str(),
+			    text_of(now["people_looking"]).c_str());
 	else
 		std::printf("attention   off\n");
 	const auto &ptr = set.value("pointer", nlohmann::json::object());

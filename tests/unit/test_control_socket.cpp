@@ -267,6 +267,13 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	gazed::algo::FrameResult result;
 	result.face = true;
 	result.state = gazed::algo::TrackState::Tracked;
+	result.attention.enabled = true;
+	result.attention.looking = result.attention.active = true;
+	result.attention.look = 3;
+	result.people.valid = true;
+	result.people.faces = 3;
+	result.people.others = 2;
+	result.people.others_looking = 1;
 	RunSummary summary;
 	HidOutput hid;
 	GpioOutputs gpio;
@@ -300,6 +307,10 @@ TEST_F(ControlSocket, TheSessionsPerFrameCallsAllocateNothing)
 	EXPECT_GT(status["fps"].get<double>(), 10.0);
 	EXPECT_NEAR(status["latency_ms"]["process_mean"].get<double>(), 1.5, 1e-6);
 	EXPECT_EQ(status["tracking"]["state"].get<std::string>(), "tracked");
+	EXPECT_TRUE(status["attention"]["active"].get<bool>());
+	EXPECT_EQ(status["attention"]["looks"].get<std::uint64_t>(), 3u);
+	EXPECT_EQ(status["attention"]["people_in_view"].get<int>(), 3);
+	EXPECT_EQ(status["attention"]["people_looking"].get<int>(), 2);   // the tracked face and one other
 	EXPECT_TRUE(status["mqtt"]["enabled"].get<bool>());
 	EXPECT_FALSE(status["mqtt"]["connected"].get<bool>());
 	EXPECT_EQ(status["mqtt"]["buffered"].get<std::uint64_t>(), 8u);
