@@ -113,4 +113,16 @@ struct FrameResult {
 	PeopleCount people;                    // others in view ([attention] count_others)
 };
 
+// The people sums of the attention counts and `gazectl status`: every face
+// of the last detection pass (or the tracked one), and the tracked face's
+// confirmed look plus the others whose head pointed at the screen.
+inline int people_in_view(const FrameResult &r)
+{
+	return r.people.valid ? r.people.faces : (r.face ? 1 : 0);
+}
+inline int people_looking(const FrameResult &r)
+{
+	return (r.attention.active ? 1 : 0) + (r.people.valid ? r.people.others_looking : 0);
+}
+
 } // namespace gazed::algo

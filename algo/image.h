@@ -40,4 +40,19 @@ struct RectI {
 	long area() const { return width() * height(); }
 };
 
+// A detection overlapping a followed face's box this much (box_overlap) is
+// the same face: the tracker's verification, the people count.
+inline constexpr double kSameFaceIou = 0.3;
+
+// Intersection over union of two boxes, 0 when they do not overlap.
+inline double box_overlap(const RectI &a, const RectI &b)
+{
+	const long left = a.left > b.left ? a.left : b.left, right = a.right < b.right ? a.right : b.right;
+	const long top = a.top > b.top ? a.top : b.top, bottom = a.bottom < b.bottom ? a.bottom : b.bottom;
+	if (right < left || bottom < top)
+		return 0.0;
+	const double shared = double(right - left + 1) * double(bottom - top + 1);
+	return shared / (double(a.area()) + double(b.area()) - shared);
+}
+
 } // namespace gazed::algo

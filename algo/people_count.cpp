@@ -1,23 +1,8 @@
 #include "algo/people_count.h"
 
 #include <algorithm>
-#include <cmath>
 
 namespace gazed::algo {
-
-namespace {
-
-double iou(const RectI &a, const RectI &b)
-{
-	const long w = std::min(a.right, b.right) - std::max(a.left, b.left) + 1;
-	const long h = std::min(a.bottom, b.bottom) - std::max(a.top, b.top) + 1;
-	if (a.empty() || b.empty() || w <= 0 || h <= 0)
-		return 0.0;
-	const double inter = double(w) * double(h);
-	return inter / (double(a.width()) * a.height() + double(b.width()) * b.height() - inter);
-}
-
-} // namespace
 
 bool PeopleCounter::configure(const ShapePredictorModel &model, int image_width, int image_height,
 			      std::string &error)
@@ -44,7 +29,7 @@ void PeopleCounter::count(const GrayImageView &image, const RectI *faces, int co
 	int tracked_index = -1;
 	double best = kSameFaceIou;
 	for (int i = 0; i < count && !tracked.empty(); ++i) {
-		const double o = iou(faces[i], tracked);
+		const double o = box_overlap(faces[i], tracked);
 		if (o >= best) {
 			best = o;
 			tracked_index = i;

@@ -32,7 +32,8 @@ public:
 
 	// faces: the detector's boxes on image; tracked: the tracked face's box on
 	// that frame (empty: none). The detection that overlaps it most, by at
-	// least kSameFaceIou, is the tracked face. focal_px: the tracked face's
+	// least kSameFaceIou (as the tracker's verification), is the tracked
+	// face. focal_px: the tracked face's
 	// head-pose focal length (the camera's). out.valid is set.
 	void count(const GrayImageView &image, const RectI *faces, int count, const RectI &tracked,
 		   double focal_px, const ScreenGeometry &screen, double margin_mm, std::uint64_t frame,
@@ -41,7 +42,6 @@ public:
 	// The last count()'s head poses of the others, in their order (tests).
 	const HeadPose &other_head(int i) const { return heads_[static_cast<std::size_t>(i)]; }
 	static constexpr int kMaxFaces = 16;
-	static constexpr double kSameFaceIou = 0.3;
 
 private:
 	ShapePredictor predictor_;

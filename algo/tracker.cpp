@@ -243,20 +243,6 @@ void Tracker::drop_face()
 	head_pose_.reset_tracking();
 }
 
-namespace {
-
-double overlap(const RectI &a, const RectI &b)
-{
-	const long left = std::max(a.left, b.left), right = std::min(a.right, b.right);
-	const long top = std::max(a.top, b.top), bottom = std::min(a.bottom, b.bottom);
-	if (right < left || bottom < top)
-		return 0.0;
-	const double shared = double(right - left + 1) * double(bottom - top + 1);
-	return shared / (double(a.area()) + double(b.area()) - shared);
-}
-
-} // namespace
-
 void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count)
 {
 	const Snapshot &snapshot = history_[detected_frame % kHistory];
@@ -272,7 +258,7 @@ void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count
 		if (faces[i].width() < config_.min_face_px)
 			continue;
 		++usable;
-		const double o = overlap(faces[i], then_box);
+		const double o = box_overlap(faces[i], then_box);
 		if (o >= best) {
 			best = o;
 			match = &faces[i];
@@ -289,7 +275,7 @@ void Tracker::verify(std::uint64_t detected_frame, const RectI *faces, int count
 				    followed_.shape_cy - then.shape_cy, scale);
 		// Close enough: keep the framing the landmarks already start from.
 		if (config_.reframe_iou < 1.0 &&
-		    overlap(box_of(followed_), box_of(kept)) >= config_.reframe_iou)
+		    box_overlap(box_of(followed_), box_of(kept)) >= config_.reframe_iou)
 			followed_ = kept;
 		else
 			++reframed_;

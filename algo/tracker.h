@@ -95,8 +95,6 @@ public:
 
 private:
 	static constexpr int kMaxFaces = 16;
-	// A detection overlapping the followed box this much is the same face.
-	static constexpr double kSameFaceIou = 0.3;
 
 	bool acquire(const GrayImageView &image, RectI &box);
 	RectI tracking_box();

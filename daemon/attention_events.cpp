@@ -91,8 +91,6 @@ std::size_t format_attention_event(const algo::FrameResult &frame, int which, st
 		// The tracked face's state (its look, 0 or 1) plus, with count_others,
 		// the others whose head pointed at the screen on the last detection
 		// pass; people_in_view counts every face found there.
-		const algo::PeopleCount &p = frame.people;
-		const int in_view = p.valid ? p.faces : (frame.face ? 1 : 0);
 		line.add("{\"seq\":%llu,\"type\":\"attention_counts\",\"source\":\"%s\","
 			 "\"period_start_t_ns\":%lld,\"period_end_t_ns\":%lld,\"unix_ms\":%lld,"
 			 "\"looks_started\":%u,\"looks_ended\":%u,\"dwell_ms\":%.1f,\"looking\":%s,"
@@ -101,8 +99,8 @@ std::size_t format_attention_event(const algo::FrameResult &frame, int which, st
 			 s, algo::attention_source_name(source), (long long)a.period_start_t_ns,
 			 (long long)a.period_end_t_ns, (long long)frame_unix_ms, a.period_started,
 			 a.period_ended, finite(a.period_dwell_ms), a.active ? "true" : "false",
-			 (a.active ? 1 : 0) + (p.valid ? p.others_looking : 0), in_view,
-			 p.valid ? "tracked_face_and_others_head_pose" : "tracked_face",
+			 algo::people_looking(frame), algo::people_in_view(frame),
+			 frame.people.valid ? "tracked_face_and_others_head_pose" : "tracked_face",
 			 (unsigned long long)a.total_looks, finite(a.total_dwell_ms));
 	} else {
 		return 0;

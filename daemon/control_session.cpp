@@ -241,13 +241,11 @@ void ControlSession::after_frame(const hal::FrameView &frame, const algo::FrameR
 	status_.gaze_calibrated = result.gaze.calibrated;
 	status_.gaze_yaw_deg = result.gaze.yaw_deg;
 	status_.gaze_pitch_deg = result.gaze.pitch_deg;
-	// The same sums as the attention counts event (daemon/attention_events.cpp).
-	const algo::PeopleCount &people = result.people;
 	status_.attention_looking = result.attention.looking;
 	status_.attention_active = result.attention.active;
 	status_.attention_looks = result.attention.look;
-	status_.people_in_view = people.valid ? people.faces : (result.face ? 1 : 0);
-	status_.people_looking = (result.attention.active ? 1 : 0) + (people.valid ? people.others_looking : 0);
+	status_.people_in_view = algo::people_in_view(result);
+	status_.people_looking = algo::people_looking(result);
 	status_.hid_active = hid.active();
 	status_.hid_sent = status_.hid_dropped = 0;
 	for (const hal::HidDevice *device : { hid.joystick_device(), hid.pointer_device() })

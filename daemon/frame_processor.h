@@ -55,7 +55,7 @@ struct VerifyStats {
 
 class FaceVerifier {
 public:
-	static constexpr int kMaxFaces = 16;
+	static constexpr int kMaxFaces = algo::PeopleCounter::kMaxFaces;
 
 	// What a pass counts of the other people in view, besides detecting.
 	struct PeopleJob {
