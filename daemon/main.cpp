@@ -208,12 +208,10 @@ int main(int argc, char **argv)
 					     error.c_str());
 				return kExitConfig;
 			}
-			// Dates are warnings: the daemon starts with them too.
-			for (const std::string &line : MqttPublisher::secret_file_problems(mqtt))
-				std::fprintf(stderr, "gazed: warning: %s\n", line.c_str());
+			// Warnings: the daemon starts with them too.
 			std::int64_t expires = 0;
 			for (const std::string &line :
-			     MqttPublisher::tls_date_problems(mqtt, static_cast<std::int64_t>(std::time(nullptr)), expires))
+			     MqttPublisher::start_warnings(mqtt, static_cast<std::int64_t>(std::time(nullptr)), expires))
 				std::fprintf(stderr, "gazed: warning: %s\n", line.c_str());
 		}
 #endif

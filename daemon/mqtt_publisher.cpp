@@ -225,6 +225,15 @@ std::vector<std::string> MqttPublisher::tls_date_problems(const MqttConfig &conf
 	return lines;
 }
 
+std::vector<std::string> MqttPublisher::start_warnings(const MqttConfig &config, std::int64_t now,
+							std::int64_t &expires)
+{
+	std::vector<std::string> lines = secret_file_problems(config);
+	for (std::string &line : tls_date_problems(config, now, expires))
+		lines.push_back(std::move(line));
+	return lines;
+}
+
 bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 {
 	if (mosq_) {
@@ -238,9 +247,7 @@ bool MqttPublisher::start(const MqttConfig &config, std::string &error)
 	// Not an error: the other outputs go on, and the broker's refusal is
 	// said again at the connect.
 	std::int64_t expires = 0;
-	for (const std::string &line : secret_file_problems(config_))
-		GAZED_LOG_WARN("%s", line.c_str());
-	for (const std::string &line : tls_date_problems(config_, static_cast<std::int64_t>(std::time(nullptr)), expires))
+	for (const std::string &line : start_warnings(config_, static_cast<std::int64_t>(std::time(nullptr)), expires))
 		GAZED_LOG_WARN("%s", line.c_str());
 	stats_.tls_expires = expires;
 

@@ -83,18 +83,16 @@ public:
 	// topic levels, the password file (read into password) and the TLS
 	// files (readable, PEM of their kind). Fills device_id's default.
 	static bool check(MqttConfig &config, std::string &error);
-	// After check(): a line for each TLS certificate whose dates are wrong at
-	// now or end within kTlsWarnDays ("mqtt.tls_cert_file '...': expired on
-	// ..."), at most 3 a file; the client certificate's end (or the CA
-	// file's first one's) into expires. start() logs them as warnings,
-	// `gazed --check-config` prints them.
-	// A line for each secret file (password_file, tls_key_file) that the
-	// group or others may read: said at start and by --check-config, not
-	// refused (mosquitto's own files are checked the same way).
-	static std::vector<std::string> secret_file_problems(const MqttConfig &config);
+	// After check(), what start() warns of and `gazed --check-config`
+	// prints, neither refusing it: a secret file (password_file,
+	// tls_key_file) the group or others may read (mosquitto checks its own
+	// files so too), and each TLS certificate whose dates are wrong at now
+	// or end within kTlsWarnDays ("mqtt.tls_cert_file '...': expired on
+	// ..."), at most 3 lines a file. expires: the client certificate's end
+	// (or the CA file's first one's), seconds since 1970 UTC.
 	static constexpr int kTlsWarnDays = 30;
-	static std::vector<std::string> tls_date_problems(const MqttConfig &config, std::int64_t now,
-							  std::int64_t &expires);
+	static std::vector<std::string> start_warnings(const MqttConfig &config, std::int64_t now,
+						       std::int64_t &expires);
 	// check(), then creates the client and starts its thread. A broker that
 	// is not reachable is not an error: the thread keeps trying with backoff.
 	bool start(const MqttConfig &config, std::string &error);
@@ -124,6 +122,9 @@ private:
 		char payload[kMaxPayload];
 	};
 
+	static std::vector<std::string> secret_file_problems(const MqttConfig &config);
+	static std::vector<std::string> tls_date_problems(const MqttConfig &config, std::int64_t now,
+							  std::int64_t &expires);
 	void run();
 	bool try_connect();
 	// Logs a failed attempt: a warning when the reason is new in this outage, so a wrong
