@@ -56,6 +56,14 @@ bool Attention::reconfigure(const AttentionConfig &config, const ScreenGeometry 
 	return ended;
 }
 
+ScreenPoint head_ray_on_screen(const ScreenGeometry &screen, const HeadPose &head)
+{
+	// The face looks along the head's -z (algo/face_model.h): minus the
+	// third column of camera_from_head.
+	const std::array<double, 9> &r = head.rotation;
+	return intersect_screen(screen, head.t_mm, { -r[2], -r[5], -r[8] });
+}
+
 bool Attention::looking(const FrameResult &frame, ScreenPoint &point) const
 {
 	point = ScreenPoint{};
@@ -73,10 +81,7 @@ bool Attention::looking(const FrameResult &frame, ScreenPoint &point) const
 	} else {
 		if (!frame.head.valid)
 			return false;
-		// The face looks along the head's -z (algo/face_model.h): minus the
-		// third column of camera_from_head.
-		const std::array<double, 9> &r = frame.head.rotation;
-		point = intersect_screen(screen_, frame.head.t_mm, { -r[2], -r[5], -r[8] });
+		point = head_ray_on_screen(screen_, frame.head);
 	}
 	return screen_point_within(screen_, point, config_.margin_mm);
 }

@@ -45,6 +45,10 @@ struct AttentionConfig {
 
 const char *attention_source_name(AttentionSource source);
 
+// Where the head's forward ray (from the head-model origin) meets the screen:
+// the head source's test, for the tracked face and the others in view.
+ScreenPoint head_ray_on_screen(const ScreenGeometry &screen, const HeadPose &head);
+
 
 class Attention {
 public:

@@ -48,20 +48,16 @@ void PeopleCounter::count(const GrayImageView &image, const RectI *faces, int co
 	for (int i = 0; i < count; ++i) {
 		if (i == tracked_index)
 			continue;
-		HeadPose &head = heads_[static_cast<std::size_t>(out.others)];
-		head = HeadPose{};
 		++out.others;
 		if (focal_px_ <= 0.0 || !configured())
 			continue;
 		predictor_.predict(image, faces[i], landmarks_.data());
 		head_pose_.reset_tracking();   // another person: no temporal state
+		HeadPose head;
 		if (!head_pose_.update(landmarks_.data(), head) || !head.valid)
 			continue;
 		++out.others_fitted;
-		// The face looks along the head's -z: minus camera_from_head's third column.
-		const std::array<double, 9> &r = head.rotation;
-		const ScreenPoint point = intersect_screen(screen, head.t_mm, { -r[2], -r[5], -r[8] });
-		out.others_looking += screen_point_within(screen, point, margin_mm);
+		out.others_looking += screen_point_within(screen, head_ray_on_screen(screen, head), margin_mm);
 	}
 }
 

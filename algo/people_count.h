@@ -4,7 +4,7 @@
 // not the tracked face this fits the 68 landmarks (the tracker's model) and a
 // head pose (the mean face, the tracked face's focal length, no temporal
 // state), and tests whether the head's forward ray meets the screen grown by
-// the margin, as Attention's head source does.
+// the margin (head_ray_on_screen, Attention's head source).
 //
 // A snapshot per detection pass (every verify_interval frames): no min look
 // time, no eyes-open test and no identity across passes for the others; the
@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <string>
 
+#include "algo/attention.h"
 #include "algo/frame_result.h"
 #include "algo/head_pose.h"
 #include "algo/image.h"
@@ -33,14 +34,12 @@ public:
 	// faces: the detector's boxes on image; tracked: the tracked face's box on
 	// that frame (empty: none). The detection that overlaps it most, by at
 	// least kSameFaceIou (as the tracker's verification), is the tracked
-	// face. focal_px: the tracked face's
-	// head-pose focal length (the camera's). out.valid is set.
+	// face. focal_px: the tracked face's head-pose focal length (the
+	// camera's). out.valid is set.
 	void count(const GrayImageView &image, const RectI *faces, int count, const RectI &tracked,
 		   double focal_px, const ScreenGeometry &screen, double margin_mm, std::uint64_t frame,
 		   PeopleCount &out);
 
-	// The last count()'s head poses of the others, in their order (tests).
-	const HeadPose &other_head(int i) const { return heads_[static_cast<std::size_t>(i)]; }
 	static constexpr int kMaxFaces = 16;
 
 private:
@@ -49,7 +48,6 @@ private:
 	double focal_px_ = 0.0;         // head_pose_ configured for this focal
 	int width_ = 0, height_ = 0;
 	std::array<Point2f, kNumLandmarks> landmarks_{};
-	std::array<HeadPose, kMaxFaces> heads_{};
 };
 
 } // namespace gazed::algo
