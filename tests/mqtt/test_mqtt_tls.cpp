@@ -345,6 +345,38 @@ TEST_F(MqttTlsTest, AnExpiredClientCertificateIsSaidAtStartAndLosesNothing)
 	std::printf("gazed's log:\n%s", log.text().c_str());
 }
 
+TEST_F(MqttTlsTest, AnExpiredCertificateRenewedOnDiskIsUsedAtTheNextConnect)
+{
+	// The certificate a fleet's tooling renews in place while gazed runs:
+	// gazed is not restarted, and the events kept meanwhile arrive.
+	ASSERT_EQ(test::run_command("cp " + dir_ + "/client-expired.pem " + dir_ + "/client-renewed.pem")
+			  .exit_code,
+		  0);
+	daemon::MqttConfig c = config("kiosk-renewed");
+	c.tls_cert_file = dir_ + "/client-renewed.pem";
+	test::MqttSubscriber sub(broker_.port(), "test-sub-renewed", true);
+	ASSERT_TRUE(sub.start());
+	daemon::MqttPublisher publisher;
+	std::string error;
+	ASSERT_TRUE(publisher.start(c, error)) << error;
+	constexpr int kEvents = 5;
+	publish_while_refused(publisher, kEvents);
+	EXPECT_NE(std::string(publisher.stats().last_error).find("expired"), std::string::npos)
+		<< publisher.stats().last_error;
+
+	ASSERT_EQ(test::run_command("cp " + dir_ + "/client.pem " + c.tls_cert_file).exit_code, 0);
+	ASSERT_TRUE(publisher.wait_all_acknowledged(15000))
+		<< "buffered " << publisher.stats().buffered << ", last error "
+		<< publisher.stats().last_error;
+	ASSERT_TRUE(test::wait_until(
+		[&] { return sub.seqs("gazed/kiosk-renewed/event/attention").size() >= kEvents; }, 10s));
+	const std::vector<int> got = sub.seqs("gazed/kiosk-renewed/event/attention");
+	for (int i = 0; i < kEvents; ++i)
+		EXPECT_NE(std::find(got.begin(), got.end(), i), got.end()) << "event " << i << " lost";
+	EXPECT_EQ(publisher.stats().connects, 1u);
+	EXPECT_EQ(publisher.stats().dropped, 0u);
+}
+
 TEST_F(MqttTlsTest, ACertificateAboutToEndIsSaidAgainWhileGazedRunsUntilRenewed)
 {
 	// A client certificate with 2 days left, then renewed on disk for a year
