@@ -107,15 +107,7 @@ int main(int argc, char **argv)
 		}
 	}
 
-	// A password written into a config file others can read (it is usually
-	// 0644): said, not refused; password_file is the way (docs/MQTT.md).
-	std::string password_warning;
-	if (!config_path.empty() && !config.mqtt.password.empty() && config.mqtt.password_file.empty()) {
-		struct stat st {};
-		if (::stat(config_path.c_str(), &st) == 0 && (st.st_mode & 044) != 0)
-			password_warning = "mqtt.password is written in " + config_path +
-					   ", which the group or others can read; put it in mqtt.password_file (chmod 600)";
-	}
+	const std::string password_in_file = config.mqtt.password;
 
 	// The user profile ([profiles], daemon/profiles.h) over the file, before
 	// the command line.
@@ -125,6 +117,20 @@ int main(int argc, char **argv)
 			std::fprintf(stderr, "gazed: error: %s\n", error.c_str());
 			return kExitConfig;
 		}
+	}
+
+	// A password written into a config file others can read (it is usually
+	// 0644): said, not refused; password_file is the way (docs/MQTT.md). The
+	// file is the start profile's when that sets the password.
+	std::string password_warning;
+	const std::string password_path = config.mqtt.password != password_in_file
+						  ? profile_file(config, config.profiles.active)
+						  : config_path;
+	if (!password_path.empty() && !config.mqtt.password.empty() && config.mqtt.password_file.empty()) {
+		struct stat st {};
+		if (::stat(password_path.c_str(), &st) == 0 && (st.st_mode & 044) != 0)
+			password_warning = "mqtt.password is written in " + password_path +
+					   ", which the group or others can read; put it in mqtt.password_file (chmod 600)";
 	}
 
 	// Kept: a reload lays them over the re-read file again.

@@ -345,5 +345,21 @@ TEST_F(DaemonCli, HelpListsEveryConfigSectionAndCheckConfigChecks)
 	ASSERT_EQ(::chmod((dir_ + "/inline.toml").c_str(), 0600), 0);
 	r = run_command(kGazed + " --config " + dir_ + "/inline.toml --check-config");
 	EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+	// The same password in the start profile's file: that file is named.
+	ASSERT_EQ(::mkdir((dir_ + "/profiles").c_str(), 0700), 0);
+	write_text(dir_ + "/profiled.toml", "[mqtt]\nenabled = true\nusername = \"kiosk\"\n[profiles]\ndir = \"" +
+						    dir_ + "/profiles\"\nactive = \"kiosk\"\n");
+	write_text(dir_ + "/profiles/kiosk.toml", "[mqtt]\npassword = \"secret\"\n");
+	ASSERT_EQ(::chmod((dir_ + "/profiles/kiosk.toml").c_str(), 0644), 0);
+	r = run_command(kGazed + " --config " + dir_ + "/profiled.toml --check-config");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_NE(r.err.find("gazed: warning: mqtt.password is written in " + dir_ +
+			     "/profiles/kiosk.toml, which the group or others can read"),
+		  std::string::npos)
+		<< r.err;
+	ASSERT_EQ(::chmod((dir_ + "/profiles/kiosk.toml").c_str(), 0600), 0);
+	r = run_command(kGazed + " --config " + dir_ + "/profiled.toml --check-config");
+	EXPECT_EQ(r.exit_code, 0) << r.err;
+	EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
 #endif
 }
