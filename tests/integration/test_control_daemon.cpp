@@ -384,6 +384,23 @@ TEST_F(ControlDaemon, ReloadAppliesAttentionLiveAndRefusesABadValue)
 	for (int i = 0; i < 60 && lines_with("attention_start") == 0; ++i)
 		std::this_thread::sleep_for(std::chrono::milliseconds(100));
 	ASSERT_GE(lines_with("attention_start"), 1u) << gazed::test::read_file(events);
+	// gazectl's line reads the state the socket gives: in a look, once the
+	// verifier's pass has counted the one face in view.
+	std::string line;
+	for (int i = 0; i < 60; ++i) {
+		const CommandResult text = ctl("status");
+		const std::size_t at = text.out.find("attention   ");
+		line = at == std::string::npos ? "" : text.out.substr(at, text.out.find('\n', at) - at);
+		if (line.find("1 people in view") != std::string::npos)
+			break;
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+	}
+	EXPECT_EQ(line.rfind("attention   on: source head, margin 3000 mm, min look 200 ms, end grace 300 ms; "
+			     "now in a look, ", 0),
+		  0u)
+		<< line;
+	EXPECT_NE(line.find(" looks, 1 people in view, 1 looking"), std::string::npos) << line;
+	std::printf("gazectl: %s\n", line.c_str());
 
 	// Bad values: refused, naming the key; the attention keeps running.
 	std::string bad = on;
@@ -694,6 +711,57 @@ TEST_F(ControlDaemon, ASocketInAMissingFolderStopsGazed)
 					    " --no-eyes --frames 1");
 	EXPECT_EQ(r.exit_code, 6) << r.err;
 	EXPECT_NE(r.err.find(dir_ + "/no/such/dir does not exist"), std::string::npos) << r.err;
+}
+
+// gazectl's mqtt line with TLS: when the certificate ends (the CA's here, as
+// there is no client certificate), as openssl reads it, and why it is not
+// connected (nothing listens on the port).
+TEST(ControlMqtt, StatusTextShowsWhenTheTlsCertificateEnds)
+{
+	if (kReplay.empty() || !std::filesystem::exists(kReplay))
+		GTEST_SKIP() << "no bundled replay";
+	if (run_command("command -v openssl").exit_code != 0)
+		GTEST_SKIP() << "openssl is not installed (apt-get install openssl)";
+	const std::string dir = gazed::test::make_temp_dir();
+	const std::string sock = dir + "/c.sock";
+	const CommandResult made = run_command(
+		"(cd " + dir + " && openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes"
+		" -keyout ca.key -out ca.pem -days 100 -subj /CN=gazed-status-ca)");
+	ASSERT_EQ(made.exit_code, 0) << made.err;
+	// "notAfter=2027-04-04 10:00:00Z" -> "2027-04-04T10:00:00Z"
+	std::string ends = run_command("openssl x509 -in " + dir + "/ca.pem -noout -enddate -dateopt iso_8601").out;
+	ASSERT_EQ(ends.rfind("notAfter=", 0), 0u) << ends;
+	ends = ends.substr(9, ends.find('\n') - 9);
+	ASSERT_EQ(ends.size(), 20u) << ends;
+	ends[10] = 'T';
+	// Port 1 on loopback: refused at once.
+	write_text(dir + "/gazed.toml", "[control]\nsocket = \"" + sock + "\"\n[mqtt]\nenabled = true\n"
+				       "host = \"127.0.0.1\"\nport = 1\nreconnect_min_s = 0.1\n"
+				       "reconnect_max_s = 0.4\ntls_ca_file = \"" + dir + "/ca.pem\"\n");
+	const std::string command = "exec " + kGazed + " --config " + dir + "/gazed.toml --camera replay:" +
+				    kReplay + " --loop --realtime --no-eyes >" + dir + "/gazed.log 2>&1";
+	const char *argv[] = { "/bin/sh", "-c", command.c_str(), nullptr };
+	pid_t pid = -1;
+	ASSERT_EQ(posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char **>(argv), environ), 0);
+	std::string line;
+	for (int i = 0; i < 1200; ++i) {
+		const CommandResult text = run_command(kGazectl + " --socket " + sock + " status");
+		const std::size_t at = text.out.find("mqtt        ");
+		line = at == std::string::npos ? "" : text.out.substr(at, text.out.find('\n', at) - at);
+		if (line.find("; last: ") != std::string::npos || ::waitpid(pid, nullptr, WNOHANG) != 0)
+			break;
+		std::this_thread::sleep_for(std::chrono::milliseconds(100));
+	}
+	::kill(pid, SIGTERM);
+	::waitpid(pid, nullptr, 0);
+	EXPECT_EQ(line.rfind("mqtt        not connected: ", 0), 0u) << line << "\n"
+								<< gazed::test::read_file(dir + "/gazed.log");
+	EXPECT_NE(line.find(" 0 connects, "), std::string::npos) << line;
+	EXPECT_NE(line.find("; TLS certificate until " + ends + "; last: cannot connect: Connection refused"),
+		  std::string::npos)
+		<< line;
+	std::printf("gazectl: %s\n", line.c_str());
+	std::filesystem::remove_all(dir);
 }
 
 // A profile chooses the outputs too: started with profile "lamp", whose file
