@@ -46,6 +46,19 @@ std::string raw_exchange(const std::string &path, const std::string &bytes)
 	return gazed::test::control_exchange(path, bytes);
 }
 
+// A gazed of its own on DIR/gazed.toml and the looped bundled replay, its
+// log in DIR/gazed.log; -1 if it could not be started.
+pid_t spawn_gazed(const std::string &dir)
+{
+	const std::string command = "exec " + kGazed + " --config " + dir + "/gazed.toml --camera replay:" +
+				    kReplay + " --loop --realtime --no-eyes >" + dir + "/gazed.log 2>&1";
+	const char *argv[] = { "/bin/sh", "-c", command.c_str(), nullptr };
+	pid_t pid = -1;
+	if (posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char **>(argv), environ) != 0)
+		return -1;
+	return pid;
+}
+
 class ControlDaemon : public ::testing::Test {
 protected:
 	static void SetUpTestSuite()
@@ -738,11 +751,8 @@ TEST(ControlMqtt, StatusTextShowsWhenTheTlsCertificateEnds)
 	write_text(dir + "/gazed.toml", "[control]\nsocket = \"" + sock + "\"\n[mqtt]\nenabled = true\n"
 				       "host = \"127.0.0.1\"\nport = 1\nreconnect_min_s = 0.1\n"
 				       "reconnect_max_s = 0.4\ntls_ca_file = \"" + dir + "/ca.pem\"\n");
-	const std::string command = "exec " + kGazed + " --config " + dir + "/gazed.toml --camera replay:" +
-				    kReplay + " --loop --realtime --no-eyes >" + dir + "/gazed.log 2>&1";
-	const char *argv[] = { "/bin/sh", "-c", command.c_str(), nullptr };
-	pid_t pid = -1;
-	ASSERT_EQ(posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char **>(argv), environ), 0);
+	const pid_t pid = spawn_gazed(dir);
+	ASSERT_GT(pid, 0);
 	std::string line;
 	for (int i = 0; i < 1200; ++i) {
 		const CommandResult text = run_command(kGazectl + " --socket " + sock + " status");
@@ -778,11 +788,8 @@ TEST(ControlProfiles, TheStartProfileConfiguresTheOutputs)
 		   "[gpio]\nlevel_line = \"sim:" + level + "\"\nlevel_field = \"face\"\n");
 	write_text(dir + "/gazed.toml", "[control]\nsocket = \"" + sock + "\"\n[profiles]\ndir = \"" + dir +
 						"/profiles\"\nactive = \"lamp\"\nremember = false\n");
-	const std::string command = "exec " + kGazed + " --config " + dir + "/gazed.toml --camera replay:" +
-				    kReplay + " --loop --realtime --no-eyes >" + dir + "/gazed.log 2>&1";
-	const char *argv[] = { "/bin/sh", "-c", command.c_str(), nullptr };
-	pid_t pid = -1;
-	ASSERT_EQ(posix_spawn(&pid, "/bin/sh", nullptr, nullptr, const_cast<char **>(argv), environ), 0);
+	const pid_t pid = spawn_gazed(dir);
+	ASSERT_GT(pid, 0);
 	nlohmann::json s;
 	for (int i = 0; i < 1200; ++i) {
 		s = nlohmann::json::parse(raw_exchange(sock, "status\n"), nullptr, false);

@@ -21,11 +21,10 @@
 
 #include <opencv2/core.hpp>
 
-#include "daemon/eye_models.h"
 #include "daemon/frame_processor.h"
 #include "daemon/frame_store.h"
-#include "daemon/landmark_model.h"
 #include "tools/eval/eval_registry.h"
+#include "tools/eval/pipeline_models.h"
 
 namespace gazed::eval {
 
@@ -93,22 +92,11 @@ int run(int argc, char **argv)
 		return 5;
 	}
 	algo::ShapePredictorModel landmark_model;
-	if (!daemon::load_dlib_landmark_model(GAZED_DLIB_LANDMARK_MODEL, landmark_model, error)) {
-		std::fprintf(stderr, "gazed-eval mpii: %s\n", error.c_str());
-		return 4;
-	}
 	daemon::EyesConfig eyes;
 	eyes.eyeball_corner_anchor = corner_anchor;
-	if (!models_dir.empty()) {
-		eyes.iris_model = models_dir + "/iris.gzforest";
-		eyes.eye_close_model = models_dir + "/eye-close.gzforest";
-		eyes.binocular_model = models_dir + "/binocular.gzkmeans";
-	}
 	auto models = std::make_unique<daemon::EyeModels>();
-	if (!daemon::load_eye_models(eyes, *models, error)) {
-		std::fprintf(stderr, "gazed-eval mpii: %s\n", error.c_str());
+	if (!load_pipeline_models("mpii", models_dir, eyes, landmark_model, *models))
 		return 4;
-	}
 	daemon::FrameProcessorConfig config;
 	config.verify_interval = 0;
 	config.tracker.head_pose.focal_px = 0.5 * (fx + fy);
