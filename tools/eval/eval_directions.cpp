@@ -1,4 +1,4 @@
-// gazed-eval directions [DIR] [--models-dir DIR]
+// gazed-eval directions [DIR] [--models-dir DIR] [--no-failure-handling] [--scale S]
 //
 // The whole pipeline on real photos of one person looking centre, down, left,
 // right and up (DIR, default ../shared/data/direction-samples: gaze_center.jpg,
@@ -12,6 +12,9 @@
 // gazed-eval mpii. The camera is not calibrated: the focal length is the
 // image width, the head pose's start value. Exit 0 when every order holds, 1
 // when one does not or a photo gives no gaze, 77 without the data.
+// --no-failure-handling: no eye-close detector or two-eye check ([eyes]
+// failure_handling = false); --scale S: each photo resized by S first.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -34,7 +37,6 @@ constexpr const char *kNames[5] = { "center", "down", "left", "right", "up" };
 enum { kCenter, kDown, kLeft, kRight, kUp };
 
 struct Direction {
-	bool gaze = false;
 	double head_yaw = 0.0, head_pitch = 0.0;
 	double yaw = 0.0, pitch = 0.0;          // eye in head, deg
 	double camera_yaw = 0.0, camera_pitch = 0.0;
@@ -67,6 +69,10 @@ int run(int argc, char **argv)
 			std::fprintf(stderr, "gazed-eval directions: unknown argument '%s'\n", arg.c_str());
 			return 2;
 		}
+	}
+	if (!(scale > 0.0 && scale <= 8.0)) {
+		std::fprintf(stderr, "gazed-eval directions: --scale must be in (0, 8], not %g\n", scale);
+		return 2;
 	}
 	for (const char *name : kNames)
 		if (!std::filesystem::exists(dir + "/gaze_" + name + ".jpg")) {
@@ -110,16 +116,15 @@ int run(int argc, char **argv)
 		algo::FrameResult r;
 		processor->process(frames[0].view(), 0, 0, 0, r);
 		if (!r.face || !r.head.valid || !r.gaze.valid) {
-			std::printf("%-6s %s: no %s (face %d px wide; eyes: open %.2f%s %s, open %.2f%s %s)\n", kNames[k],
-				    path.c_str(), !r.face ? "face" : !r.head.valid ? "head pose" : "gaze",
-				    static_cast<int>(r.face_box.width()),
-				    r.eyes[0].open, r.eyes[0].closed ? " closed" : "",
+			std::printf("%-6s %s: no %s (face %d px wide; eyes: open %.2f%s %s, open %.2f%s %s)\n",
+				    kNames[k], path.c_str(),
+				    !r.face ? "face" : !r.head.valid ? "head pose" : "gaze",
+				    static_cast<int>(r.face_box.width()), r.eyes[0].open, r.eyes[0].closed ? " closed" : "",
 				    r.eyes[0].valid ? "valid" : "no gaze", r.eyes[1].open,
 				    r.eyes[1].closed ? " closed" : "", r.eyes[1].valid ? "valid" : "no gaze");
 			++missing;
 			continue;
 		}
-		d[k].gaze = true;
 		d[k].head_yaw = r.head.yaw_deg;
 		d[k].head_pitch = r.head.pitch_deg;
 		const double cam[3] = { r.gaze.dir[0], r.gaze.dir[1], r.gaze.dir[2] };
@@ -130,10 +135,11 @@ int run(int argc, char **argv)
 					 R[1] * cam[0] + R[4] * cam[1] + R[7] * cam[2],
 					 R[2] * cam[0] + R[5] * cam[1] + R[8] * cam[2] };
 		angles(head, d[k].yaw, d[k].pitch);
-		std::printf("%-6s %dx%d, face %d px wide, %.1f m away: head yaw %6.1f pitch %6.1f deg; gaze in the head "
-			    "yaw %6.1f pitch %6.1f deg (camera %6.1f, %6.1f); eyes %s / %s\n",
-			    kNames[k], frames[0].width, frames[0].height, static_cast<int>(r.face_box.width()), r.head.t_mm[2] / 1000.0, d[k].head_yaw,
-			    d[k].head_pitch, d[k].yaw, d[k].pitch, d[k].camera_yaw, d[k].camera_pitch,
+		std::printf("%-6s %dx%d, face %d px wide, %.1f m away: head yaw %6.1f pitch %6.1f deg; "
+			    "gaze in the head yaw %6.1f pitch %6.1f deg (camera %6.1f, %6.1f); eyes %s / %s\n",
+			    kNames[k], frames[0].width, frames[0].height, static_cast<int>(r.face_box.width()),
+			    r.head.t_mm[2] / 1000.0, d[k].head_yaw, d[k].head_pitch, d[k].yaw, d[k].pitch,
+			    d[k].camera_yaw, d[k].camera_pitch,
 			    r.eyes[0].held ? "held" : "measured", r.eyes[1].held ? "held" : "measured");
 	}
 	if (missing > 0) {
@@ -153,11 +159,15 @@ int run(int argc, char **argv)
 	std::printf("up - down: yaw %+.1f pitch %+.1f deg (pitch is positive down); centre between "
 		    "them in pitch: %s; pitch the larger: %s\n",
 		    ud_yaw, ud_pitch, ud_sides ? "yes" : "NO", ud_axis ? "yes" : "NO");
-	std::printf("head moved between the photos: yaw %.1f..%.1f, pitch %.1f..%.1f deg\n",
-		    std::min({ d[0].head_yaw, d[1].head_yaw, d[2].head_yaw, d[3].head_yaw, d[4].head_yaw }),
-		    std::max({ d[0].head_yaw, d[1].head_yaw, d[2].head_yaw, d[3].head_yaw, d[4].head_yaw }),
-		    std::min({ d[0].head_pitch, d[1].head_pitch, d[2].head_pitch, d[3].head_pitch, d[4].head_pitch }),
-		    std::max({ d[0].head_pitch, d[1].head_pitch, d[2].head_pitch, d[3].head_pitch, d[4].head_pitch }));
+	double yaw_min = d[0].head_yaw, yaw_max = yaw_min, pitch_min = d[0].head_pitch, pitch_max = pitch_min;
+	for (const Direction &e : d) {
+		yaw_min = std::min(yaw_min, e.head_yaw);
+		yaw_max = std::max(yaw_max, e.head_yaw);
+		pitch_min = std::min(pitch_min, e.head_pitch);
+		pitch_max = std::max(pitch_max, e.head_pitch);
+	}
+	std::printf("head moved between the photos: yaw %.1f..%.1f, pitch %.1f..%.1f deg\n", yaw_min,
+		    yaw_max, pitch_min, pitch_max);
 	const int held = lr_sides + ud_sides + lr_axis + ud_axis;
 	std::printf("directions: %d of 4 orders hold (uncalibrated, one frame each)\n", held);
 	return held == 4 ? 0 : 1;
@@ -165,7 +175,7 @@ int run(int argc, char **argv)
 
 } // namespace
 
-GAZED_EVAL_SUBCOMMAND("directions", "[DIR] [--models-dir DIR]: gaze order on real photos looking centre, down, left, right, up",
+GAZED_EVAL_SUBCOMMAND("directions", "[DIR] [--models-dir DIR] [--no-failure-handling] [--scale S]: gaze order on real photos looking centre, down, left, right, up",
 		      run);
 
 } // namespace gazed::eval
