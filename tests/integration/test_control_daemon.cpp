@@ -46,6 +46,13 @@ std::string raw_exchange(const std::string &path, const std::string &bytes)
 	return gazed::test::control_exchange(path, bytes);
 }
 
+// The line of gazectl's text that starts with prefix ("" if none).
+std::string line_starting(const std::string &text, const std::string &prefix)
+{
+	const std::size_t at = text.find(prefix);
+	return at == std::string::npos ? "" : text.substr(at, text.find('\n', at) - at);
+}
+
 // A gazed of its own on DIR/gazed.toml and the looped bundled replay, its
 // log in DIR/gazed.log; -1 if it could not be started.
 pid_t spawn_gazed(const std::string &dir)
@@ -401,9 +408,7 @@ TEST_F(ControlDaemon, ReloadAppliesAttentionLiveAndRefusesABadValue)
 	// verifier's pass has counted the one face in view.
 	std::string line;
 	for (int i = 0; i < 60; ++i) {
-		const CommandResult text = ctl("status");
-		const std::size_t at = text.out.find("attention   ");
-		line = at == std::string::npos ? "" : text.out.substr(at, text.out.find('\n', at) - at);
+		line = line_starting(ctl("status").out, "attention   ");
 		if (line.find("1 people in view") != std::string::npos)
 			break;
 		std::this_thread::sleep_for(std::chrono::milliseconds(100));
@@ -755,9 +760,7 @@ TEST(ControlMqtt, StatusTextShowsWhenTheTlsCertificateEnds)
 	ASSERT_GT(pid, 0);
 	std::string line;
 	for (int i = 0; i < 1200; ++i) {
-		const CommandResult text = run_command(kGazectl + " --socket " + sock + " status");
-		const std::size_t at = text.out.find("mqtt        ");
-		line = at == std::string::npos ? "" : text.out.substr(at, text.out.find('\n', at) - at);
+		line = line_starting(run_command(kGazectl + " --socket " + sock + " status").out, "mqtt        ");
 		if (line.find("; last: ") != std::string::npos || ::waitpid(pid, nullptr, WNOHANG) != 0)
 			break;
 		std::this_thread::sleep_for(std::chrono::milliseconds(100));
