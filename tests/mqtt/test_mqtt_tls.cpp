@@ -356,13 +356,15 @@ TEST_F(MqttTlsTest, AnExpiredCertificateRenewedOnDiskIsUsedAtTheNextConnect)
 	c.tls_cert_file = dir_ + "/client-renewed.pem";
 	test::MqttSubscriber sub(broker_.port(), "test-sub-renewed", true);
 	ASSERT_TRUE(sub.start());
+	StderrCapture log(dir_ + "/gazed.log");
 	daemon::MqttPublisher publisher;
 	std::string error;
 	ASSERT_TRUE(publisher.start(c, error)) << error;
 	constexpr int kEvents = 5;
 	publish_while_refused(publisher, kEvents);
-	EXPECT_NE(std::string(publisher.stats().last_error).find("expired"), std::string::npos)
-		<< publisher.stats().last_error;
+	// Refused for the date (TLS 1.3 reads some attempts as a bare protocol
+	// error, so last_error may be either; the alert is warned of once).
+	EXPECT_EQ(count_lines_with(log.text(), "cannot connect", "certificate expired"), 1) << log.text();
 
 	ASSERT_EQ(test::run_command("cp " + dir_ + "/client.pem " + c.tls_cert_file).exit_code, 0);
 	ASSERT_TRUE(publisher.wait_all_acknowledged(15000))
